@@ -1,0 +1,1 @@
+"""Pegasus-ROS, ground control station: planning, motion, images, mapping, network."""

@@ -1,0 +1,1 @@
+"""ROS node implementations of pegasus_ros (the scripts/ entry points import these)."""
