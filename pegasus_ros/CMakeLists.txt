@@ -7,3 +7,34 @@ catkin_python_setup()
 
 catkin_package()
 
+
+catkin_install_python(PROGRAMS
+  scripts/pegasus_plan.py
+  scripts/pegasus_planner.py
+  scripts/pegasus_controller.py
+  scripts/pegasus_image_subscriber.py
+  scripts/pegasus_net_sim.py
+  scripts/pegasus_network_status_util_node.py
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
+
+install(DIRECTORY launch config
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
+)
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  add_rostest(test/planner.test)
+  add_rostest(test/planner_original_params.test)
+  add_rostest(test/net_sim_relay.test)
+  add_rostest(test/network_status.test)
+  add_rostest(test/net_sim_range.test)
+  add_rostest(test/net_sim_snr.test)
+  add_rostest(test/controller_fake_drones.test)
+  add_rostest(test/controller_sim_one.test)
+  add_rostest(test/controller_sim_three.test)
+  add_rostest(test/controller_sim_abort.test)
+  add_rostest(test/controller_sim_lost.test)
+  add_rostest(test/image_grab_sim.test)
+  add_rostest(test/image_grab_failures.test)
+endif()

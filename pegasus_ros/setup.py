@@ -4,6 +4,8 @@ from setuptools import setup
 from catkin_pkg.python_setup import generate_distutils_setup
 
 setup(**generate_distutils_setup(
-    packages=['pegasus_ros', 'pegasus_ros.planning', 'pegasus_ros.nodes'],
+    packages=['pegasus_ros', 'pegasus_ros.planning', 'pegasus_ros.nodes', 'pegasus_ros.motion', 'pegasus_ros.images',
+              'pegasus_ros.network'],
+    package_data={'pegasus_ros.network': ['*.hpp']},
     package_dir={'': 'src'},
 ))

@@ -29,7 +29,11 @@ add_custom_target(${PROJECT_NAME}_protobuf ALL DEPENDS ${PEGASUS_PB2})
 install(FILES ${PEGASUS_PB2} DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
 catkin_install_python(PROGRAMS
+  scripts/pegasus_commander.py
   scripts/pegasus_fov.py
+  scripts/pegasus_image_publisher.py
+  scripts/pegasus_sim_camera.py
+  scripts/pegasus_sim_uav.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -41,4 +45,15 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/fov.test)
   add_rostest(test/fov_errors.test)
+  add_rostest(test/commander_flight.test)
+  add_rostest(test/commander_heartbeat_loss.test)
+  add_rostest(test/commander_bad_input.test)
+  add_rostest(test/sim_camera.test)
+  add_rostest(test/sim_camera_distorted.test)
+  add_rostest(test/sim_offboard.test)
+  add_rostest(test/sim_arming.test)
+  add_rostest(test/sim_takeoff.test)
+  add_rostest(test/sim_rtl.test)
+  add_rostest(test/sim_gps.test)
+  add_rostest(test/sim_bad_input.test)
 endif()

@@ -23,7 +23,14 @@
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-protobuf</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</exec_depend>
+  <exec_depend>cv_bridge</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-opencv</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-rospkg</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-piexif</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pyproj</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-pytest</test_depend>
+  <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-exifread</test_depend>
 </package>

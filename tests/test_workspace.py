@@ -12,7 +12,12 @@ PACKAGES = ['pegasus_ros', 'pegasus_uav_ros']
 PURE = [
     'pegasus_uav_ros/src/pegasus_uav_ros/protocol',
     'pegasus_uav_ros/src/pegasus_uav_ros/camera',
+    'pegasus_uav_ros/src/pegasus_uav_ros/commander',
+    'pegasus_uav_ros/src/pegasus_uav_ros/sim',
     'pegasus_ros/src/pegasus_ros/planning',
+    'pegasus_ros/src/pegasus_ros/motion',
+    'pegasus_uav_ros/src/pegasus_uav_ros/images',
+    'pegasus_ros/src/pegasus_ros/images',
 ]
 
 

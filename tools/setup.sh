@@ -109,6 +109,10 @@ pegasus_environment() {
   # Nodes run by /usr/bin/python3 (catkin's relay scripts) see the virtualenv's packages too.
   export PYTHONPATH="$site${PYTHONPATH:+:$PYTHONPATH}"
   export ROS_HOME=${ROS_HOME:-$PEGASUS_WS/ros_home}
+  # pyproj in the virtualenv does not find Debian's PROJ data (the geoid grids live there) by itself.
+  if [ -d /usr/share/proj ]; then
+    export PROJ_DATA=${PROJ_DATA:-/usr/share/proj} PROJ_LIB=${PROJ_LIB:-/usr/share/proj}
+  fi
   export PYTHONDONTWRITEBYTECODE=1
 }
 

@@ -5,7 +5,7 @@ import genpy
 import pytest
 from geometry_msgs.msg import PoseStamped
 from mavros_msgs.msg import State
-from sensor_msgs.msg import NavSatFix, NavSatStatus
+from sensor_msgs.msg import BatteryState, NavSatFix, NavSatStatus
 
 from pegasus_uav_ros.protocol import messages as m
 from pegasus_uav_ros.protocol.framing import FramingError
@@ -57,9 +57,10 @@ def test_field_numbers_are_the_wire_contract():
         return {f.name: f.number for f in cls.DESCRIPTOR.fields}
     assert numbers(m.Request) == {'timestamp': 1, 'id': 2, 'command': 3, 'req_data': 10}
     assert numbers(m.HeartBeatData) == {'last_command_id': 1, 'last_command_completed': 2, 'mavros_state': 3,
-                                        'base_link_transform': 4, 'local_pose': 5, 'gps_nav_sat': 6}
+                                        'base_link_transform': 4, 'local_pose': 5, 'gps_nav_sat': 6,
+                                        'battery': 7}
     assert numbers(m.Reply) == {'timestamp': 1, 'heartbeat_data': 5}
-    assert numbers(m.ImageRequest) == {'command': 1, 'total_pkts': 2, 'pkt_no': 3, 'data': 4}
+    assert numbers(m.ImageRequest) == {'command': 1, 'total_pkts': 2, 'pkt_no': 3, 'data': 4, 'digest': 5, 'token': 6}
 
 
 def test_request_bytes_are_proto3_encoding():
@@ -108,12 +109,62 @@ def test_reply_round_trip_with_every_ros_payload(codec):
     assert report.local_pose == pose
     assert report.gps_nav_sat == fix
     assert report.base_link_transform == b''
+    assert report.battery is None
+
+
+def make_battery(percentage=0.375, cells=4):
+    battery = BatteryState()
+    battery.header.stamp = genpy.Time(1700000004, 0)
+    battery.voltage, battery.current, battery.percentage = 15.25, -12.5, percentage  # exact in float32
+    battery.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    battery.present = True
+    battery.cell_voltage = [3.8125] * cells
+    return battery
+
+
+def test_reply_round_trip_with_battery(codec):
+    battery = make_battery()
+    reply = m.make_reply(1700000003, 5, True, make_state(), make_pose(), make_fix(), battery=battery)
+    datagram = codec.encode(reply)
+    assert len(datagram) <= 1024
+    report = m.parse_reply(codec.decode(datagram, m.Reply))
+    assert report.battery == battery
+    assert report.local_pose == make_pose()
+
+
+def test_battery_field_is_skipped_by_a_receiver_without_it(codec):
+    # A receiver built from the original schema (fields 1-6) must still read a reply carrying field 7.
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    file_proto = descriptor_pb2.FileDescriptorProto()
+    m.HeartBeatData.DESCRIPTOR.file.CopyToProto(file_proto)
+    file_proto.name, file_proto.package = 'pegasus_original.proto', 'pegasus_original'
+    for message in file_proto.message_type:
+        if message.name == 'HeartBeatData':
+            kept = [f for f in message.field if f.number != 7]
+            del message.field[:]
+            message.field.extend(kept)
+        for field in message.field:
+            if field.type_name.startswith('.pegasus.'):
+                field.type_name = field.type_name.replace('.pegasus.', '.pegasus_original.', 1)
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(file_proto)
+    descriptor = pool.FindMessageTypeByName('pegasus_original.Reply')
+    if hasattr(message_factory, 'GetMessageClass'):  # protobuf >= 4.22
+        original_reply = message_factory.GetMessageClass(descriptor)
+    else:
+        original_reply = message_factory.MessageFactory(pool).GetPrototype(descriptor)
+    reply = m.make_reply(9, 4, True, make_state(), None, None, battery=make_battery())
+    old = original_reply.FromString(reply.SerializeToString())
+    assert [f.name for f in old.heartbeat_data.DESCRIPTOR.fields][-1] == 'gps_nav_sat'
+    assert old.heartbeat_data.last_command_id == 4 and old.heartbeat_data.last_command_completed
+    assert ros_from_bytes(State, old.heartbeat_data.mavros_state) == make_state()
 
 
 def test_reply_with_nothing_available_yet(codec):
     report = m.parse_reply(codec.decode(codec.encode(m.make_reply(1, m.INITIAL_COMMAND_ID, True)), m.Reply))
     assert report.last_command_id == 1 and report.last_command_completed is True
     assert report.mavros_state is None and report.local_pose is None and report.gps_nav_sat is None
+    assert report.battery is None
 
 
 def test_reply_with_a_malformed_ros_payload_is_a_protocol_error():

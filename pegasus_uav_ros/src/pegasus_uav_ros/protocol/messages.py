@@ -50,9 +50,11 @@ class CommandIdCounter(object):
         return self._last
 
 
+#: ``battery`` (``sensor_msgs/BatteryState`` or ``None``, field 7) is the port's addition; it defaults to ``None``.
 HeartbeatReport = collections.namedtuple(
     'HeartbeatReport',
-    'timestamp last_command_id last_command_completed mavros_state local_pose gps_nav_sat base_link_transform')
+    'timestamp last_command_id last_command_completed mavros_state local_pose gps_nav_sat base_link_transform '
+    'battery', defaults=(None,))
 
 
 def command_name(command):
@@ -89,15 +91,20 @@ def goto_pose(request):
 
 
 def make_reply(timestamp, last_command_id, last_command_completed, mavros_state=None, local_pose=None,
-               gps_nav_sat=None, base_link_transform=b''):
-    """The drone's heartbeat ``Reply``; ROS messages that are ``None`` are sent empty ("not available yet")."""
+               gps_nav_sat=None, base_link_transform=b'', battery=None):
+    """The drone's heartbeat ``Reply``; ROS messages that are ``None`` are sent empty ("not available yet").
+
+    ``battery`` is a ``sensor_msgs/BatteryState`` (field 7, the port's addition: receivers that predate it
+    skip it).
+    """
     data = HeartBeatData(
         last_command_id=int(last_command_id),
         last_command_completed=bool(last_command_completed),
         mavros_state=ros_to_bytes(mavros_state),
         base_link_transform=bytes(base_link_transform),
         local_pose=ros_to_bytes(local_pose),
-        gps_nav_sat=ros_to_bytes(gps_nav_sat))
+        gps_nav_sat=ros_to_bytes(gps_nav_sat),
+        battery=ros_to_bytes(battery))
     return Reply(timestamp=int(timestamp), heartbeat_data=data)
 
 
@@ -105,7 +112,7 @@ def parse_reply(reply):
     """A :class:`HeartbeatReport` with the ROS messages deserialized (``None`` where empty)."""
     from geometry_msgs.msg import PoseStamped
     from mavros_msgs.msg import State
-    from sensor_msgs.msg import NavSatFix
+    from sensor_msgs.msg import BatteryState, NavSatFix
     hb = reply.heartbeat_data
     try:
         return HeartbeatReport(
@@ -115,7 +122,8 @@ def parse_reply(reply):
             mavros_state=ros_from_bytes(State, hb.mavros_state),
             local_pose=ros_from_bytes(PoseStamped, hb.local_pose),
             gps_nav_sat=ros_from_bytes(NavSatFix, hb.gps_nav_sat),
-            base_link_transform=bytes(hb.base_link_transform))
+            base_link_transform=bytes(hb.base_link_transform),
+            battery=ros_from_bytes(BatteryState, hb.battery))
     except Exception as exc:
         raise ProtocolError('heartbeat reply with a malformed ROS payload: %s' % exc)
 

@@ -1,0 +1,817 @@
+"""The controller's mission state machine (thesis section 3.3.3.1), pure logic: no rospy, no sockets.
+
+IDLE -> PLAN -> PREP -> OFFBOARD_MODE -> ARMING -> TAKE_OFF -> CALIBRATE -> GENERATE_TRANSFORMS -> PRE_RUN ->
+RUN -> COMPLETE -> IDLE. ``abort`` jumps to COMPLETE from any running state; ``start(plan=False)``
+(start_mission_no_plan) begins at PREP with the paths already received.
+
+Everything the outside world sees goes through a :class:`MissionIO` (datagrams to the drones, the planner
+and image services, published state, log lines); everything that comes in is a method call
+(:meth:`MissionController.on_datagram`, :meth:`~MissionController.set_path`, ...). Time comes from the
+``clock`` callable (seconds), so tests drive it with a fake clock. The node serialises all calls with a lock.
+"""
+import collections
+import math
+
+from pegasus_uav_ros.protocol.framing import FramingError
+from pegasus_uav_ros.protocol.messages import Command, ProtocolError
+
+from .geo import GeoError, MapFrame
+from .link import AgentLink
+from .poses import Pose, PoseError, calibration_square, yaw_difference
+from .safety import Geofence, close_pairs
+from .transforms import METHODS, TransformFitError, estimate_transform, wrap_angle
+
+IDLE, PLAN, PREP, OFFBOARD_MODE, ARMING, TAKE_OFF, CALIBRATE, GENERATE_TRANSFORMS, PRE_RUN, RUN, COMPLETE = (
+    'IDLE', 'PLAN', 'PREP', 'OFFBOARD_MODE', 'ARMING', 'TAKE_OFF', 'CALIBRATE', 'GENERATE_TRANSFORMS',
+    'PRE_RUN', 'RUN', 'COMPLETE')
+STATES = (IDLE, PLAN, PREP, OFFBOARD_MODE, ARMING, TAKE_OFF, CALIBRATE, GENERATE_TRANSFORMS, PRE_RUN, RUN,
+          COMPLETE)
+FLYING = (TAKE_OFF, CALIBRATE, GENERATE_TRANSFORMS, PRE_RUN, RUN)
+MOVEMENTS = ('strafe', 'towards')
+#: A drone is sent home after this many consecutive heartbeat replies outside the geofence (one GPS glitch is not
+#: a breach).
+GEOFENCE_CONFIRMATIONS = 3
+#: A local pose and a GPS fix (by their header stamps) further apart in time than this are not paired (s).
+MAX_CORRESPONDENCE_SKEW = 0.5
+GLOBAL_FRAME = 'pegasus_map'
+
+# agent statuses
+ACTIVE, LOST, RETURNED, FAILED, DONE, ABORTED = 'active', 'lost', 'returned', 'failed', 'done', 'aborted'
+
+
+class MissionConfig(object):
+    """Parameters of the controller (the node's ``~params``); see the node's docstring for their meaning."""
+
+    DEFAULTS = dict(
+        hover_height=20.0, altitude_step=2.0, calibration_size=15.0, calibration_dwell=3.0, movement='strafe',
+        transform_method='rigid', ransac_threshold=1.5, max_calibration_rms=2.0, min_calibration_points=6,
+        min_calibration_spread=1.0, resend_interval=5.0, settle_time=0.2, image_timeout=120.0,
+        viewpoint_tolerance=0.5, mode_timeout=60.0, path_timeout=10.0, complete_timeout=30.0,
+        enable_lost_detection=True, lost_timeout=10.0,
+        enable_geofence=True, geofence_margin=10.0,
+        enable_separation=True, min_separation=1.5, separation_hysteresis=0.5,
+        enable_battery_rtl=True, battery_rtl_fraction=0.2,
+    )
+
+    def __init__(self, **values):
+        unknown = set(values) - set(self.DEFAULTS)
+        if unknown:
+            raise ValueError('unknown mission parameters: %s' % ', '.join(sorted(unknown)))
+        for key, default in self.DEFAULTS.items():
+            value = values.get(key, default)
+            if isinstance(default, bool):
+                if not isinstance(value, bool):
+                    raise ValueError('%s must be true or false, got %r' % (key, value))
+            elif isinstance(default, float):
+                try:
+                    value = float(value)
+                except (TypeError, ValueError):
+                    raise ValueError('%s must be a number, got %r' % (key, value))
+                if not math.isfinite(value):
+                    raise ValueError('%s must be finite, got %r' % (key, value))
+            elif isinstance(default, int):
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ValueError('%s must be an integer, got %r' % (key, value))
+            setattr(self, key, value)
+        if self.movement not in MOVEMENTS:
+            raise ValueError('movement must be one of %s, got %r' % ('|'.join(MOVEMENTS), self.movement))
+        if self.transform_method not in METHODS:
+            raise ValueError('transform_method must be one of %s, got %r'
+                             % ('|'.join(METHODS), self.transform_method))
+        for key in ('hover_height', 'calibration_size', 'ransac_threshold', 'max_calibration_rms',
+                    'resend_interval', 'lost_timeout', 'min_separation', 'mode_timeout', 'complete_timeout'):
+            if getattr(self, key) <= 0:
+                raise ValueError('%s must be positive, got %r' % (key, getattr(self, key)))
+        if not 0.0 <= self.battery_rtl_fraction <= 1.0:
+            raise ValueError('battery_rtl_fraction must be within 0..1, got %r' % self.battery_rtl_fraction)
+
+    def as_dict(self):
+        return {key: getattr(self, key) for key in self.DEFAULTS}
+
+
+AgentSpec = collections.namedtuple('AgentSpec', 'name address port receive_port')
+
+
+class MissionIO(object):
+    """What the controller does to the outside world; the node implements it with rospy, tests with fakes."""
+
+    def send(self, agent, datagram):
+        """Send ``datagram`` (bytes) to the drone ``agent``."""
+
+    def request_planning(self, token):
+        """Call the planner; answer later with ``controller.planning_done(token, ok, message)``."""
+
+    def request_image(self, agent, token, number, pose):
+        """Call ``agent``'s grab_image; answer later with ``controller.image_done(agent, token, ok, message)``."""
+
+    def agent_update(self, agent, link, global_pose):
+        """A heartbeat reply arrived (``link`` has the state, local pose, GPS; ``global_pose`` once calibrated)."""
+
+    def calibration_path(self, agent, poses):
+        """The calibration path of ``agent`` (local frame), for display."""
+
+    def transform_ready(self, agent, fit):
+        """``fit.transform`` (local -> pegasus_map) of ``agent`` is known."""
+
+    def mission_state(self, state):
+        """The mission progress (a JSON-able dict)."""
+
+    def log(self, level, message):
+        """``level`` is one of debug, info, warn, error."""
+
+
+class _Action(object):
+    """One step of an agent's queue: a command (GOTO/mode/arm), a settle pause, or an image."""
+    __slots__ = ('kind', 'command', 'pose', 'label', 'seconds', 'viewpoint', 'on_done', 'command_id',
+                 'started_at', 'until', 'token', 'deadline', 'finished')
+
+    def __init__(self, kind, command=None, pose=None, label='', seconds=0.0, viewpoint=None, on_done=None):
+        self.kind, self.command, self.pose, self.label = kind, command, pose, label
+        self.seconds, self.viewpoint, self.on_done = seconds, viewpoint, on_done
+        self.command_id = self.started_at = self.until = self.token = self.deadline = None
+        self.finished = False
+
+
+class AgentMission(object):
+    """One drone's part of a mission."""
+
+    def __init__(self, spec, index, link):
+        self.spec, self.name, self.index, self.link = spec, spec.name, index, link
+        self.reset([])
+
+    def reset(self, path):
+        self.status, self.reason = ACTIVE, ''
+        self.path = list(path)
+        self.visited = set()
+        self.imaged = []        # (x, y) of viewpoints imaged, pegasus_map
+        self.images_taken = self.images_failed = 0
+        self.queue = collections.deque()
+        self.correspondences = []   # (local x, local y, latitude, longitude)
+        self.last_sample = None     # (stamp, x, y) of the previous reply's local pose
+        self.fit = None
+        self.held_with = set()
+        self.fence_strikes = 0
+        self.commanded = False
+        self.started_at = None
+
+    @property
+    def transform(self):
+        return None if self.fit is None else self.fit.transform
+
+    def unvisited_viewpoints(self, tolerance):
+        """Distinct viewpoints of the path not reached (and not imaged) yet, [x, y] in pegasus_map."""
+        remaining = []
+        for number, pose in enumerate(self.path):
+            if number in self.visited:
+                continue
+            if _near(self.imaged, pose, tolerance) or _near(remaining, pose, tolerance):
+                continue
+            remaining.append((pose.x, pose.y))
+        return [[round(x, 3), round(y, 3)] for x, y in remaining]
+
+
+def _near(points, pose, tolerance):
+    return any(math.hypot(x - pose.x, y - pose.y) <= tolerance for x, y in points)
+
+
+class MissionController(object):
+    """The mission state machine over several drones; see the module docstring."""
+
+    def __init__(self, agents, config, io, clock):
+        if not agents:
+            raise ValueError('no agents configured')
+        names = [a.name for a in agents]
+        if len(set(names)) != len(names):
+            raise ValueError('agent names are not unique: %s' % names)
+        self.config, self.io, self.clock = config, io, clock
+        self.agents = collections.OrderedDict(
+            (spec.name, AgentMission(spec, i, AgentLink(spec.name, resend_interval=config.resend_interval)))
+            for i, spec in enumerate(agents))
+        self.state = IDLE
+        self.state_since = clock()
+        self.reason = ''
+        self.heartbeat_enabled = False
+        self.heartbeat_started_at = None
+        self.origin = None          # MapFrame
+        self.mission_origin = None
+        self.region = []            # [(x, y)] of the selected region, pegasus_map (optional)
+        self.paths = {name: None for name in self.agents}
+        self.path_serial = {name: 0 for name in self.agents}
+        self.mission_number = 0
+        self.plan = None            # dict during PLAN: token, requested serials, done, ok
+        self.step_index = 0
+        self.steps = 0
+        self.geofence = None
+        self.last_report = None
+        self.result = ''
+        self._tokens = 0
+
+    # --- inputs ------------------------------------------------------------------------------------------------
+    def set_map_origin(self, latitude, longitude, altitude=0.0):
+        """The global map origin (from ``/local_xy_origin``); returns (ok, message)."""
+        try:
+            frame = MapFrame(latitude, longitude, altitude)
+        except GeoError as exc:
+            return False, 'map origin rejected: %s' % exc
+        changed = self.origin is None or (frame.latitude, frame.longitude) != (self.origin.latitude,
+                                                                             self.origin.longitude)
+        self.origin = frame
+        if changed and self.state != IDLE:
+            self.io.log('warn', 'map origin changed during the mission; the mission keeps the origin it started '
+                                'with (%s)' % self.mission_origin)
+        return True, 'map origin %s' % frame
+
+    def set_region(self, points):
+        """The selected region's polygon, [(x, y)] in pegasus_map (part of the geofence)."""
+        points = [(float(x), float(y)) for x, y in points]
+        if not all(math.isfinite(v) for p in points for v in p):
+            return False, 'region polygon with non-finite vertices ignored'
+        self.region = points
+        return True, 'region of %d vertices' % len(points)
+
+    def set_path(self, agent, frame_id, poses):
+        """A planned path (``Pose`` list in ``frame_id``) for ``agent``; returns (ok, message)."""
+        if agent not in self.agents:
+            return False, 'path for unknown agent %r ignored' % agent
+        if frame_id != GLOBAL_FRAME:
+            return False, 'path for %s in frame %r ignored: it must be in %s' % (agent, frame_id, GLOBAL_FRAME)
+        for number, pose in enumerate(poses):
+            if not all(math.isfinite(v) for v in pose):
+                return False, 'path for %s ignored: pose %d is not finite %r' % (agent, number, tuple(pose))
+        self.paths[agent] = [Pose(*p) for p in poses]
+        self.path_serial[agent] += 1
+        note = ''
+        if self.state not in (IDLE, PLAN):
+            note = ' (the running mission keeps its paths; this one is used by the next mission)'
+        return True, 'path of %d poses for %s%s' % (len(poses), agent, note)
+
+    def on_datagram(self, agent, datagram):
+        """A datagram from ``agent``'s socket. A bad one is logged and ignored."""
+        mission = self.agents.get(agent)
+        if mission is None:
+            return
+        now = self.clock()
+        try:
+            report = mission.link.handle_datagram(datagram, now)
+        except (FramingError, ProtocolError) as exc:
+            self.io.log('warn', '%s: ignored a bad datagram of %d bytes: %s' % (agent, len(datagram), exc))
+            return
+        if mission.link.resynced_to is not None:
+            self.io.log('info', '%s has executed command ids up to %d before: continuing above them'
+                        % (agent, mission.link.resynced_to))
+            mission.link.resynced_to = None
+        if self.state == CALIBRATE and mission.status == ACTIVE and report.local_pose is not None:
+            self._add_correspondence(mission, report)
+        if self.state == RUN and mission.status == ACTIVE:
+            self._check_geofence(mission)
+        self.io.agent_update(agent, mission.link, self.global_pose(mission))
+
+    def _add_correspondence(self, mission, report):
+        """Pair the reply's local pose with its GPS fix. The two are the drone's latest samples of topics with
+        different rates: with both stamps known, the local position is moved to the fix's time with the
+        velocity seen between replies (a lag along the direction of flight would look like a rotation)."""
+        gps, pose = report.gps_nav_sat, mission.link.local_pose
+        pose_time = report.local_pose.header.stamp.to_sec()
+        previous, mission.last_sample = mission.last_sample, (pose_time, pose.x, pose.y)
+        if gps is None or gps.status.status < 0 or not (math.isfinite(gps.latitude)
+                                                        and math.isfinite(gps.longitude)):
+            return
+        x, y = pose.x, pose.y
+        gps_time = gps.header.stamp.to_sec()
+        if pose_time > 0 and gps_time > 0:
+            skew = gps_time - pose_time
+            if abs(skew) > MAX_CORRESPONDENCE_SKEW:
+                return
+            if previous is not None and 0.0 < pose_time - previous[0] <= 3.0:
+                dt = pose_time - previous[0]
+                x += (pose.x - previous[1]) / dt * skew
+                y += (pose.y - previous[2]) / dt * skew
+        mission.correspondences.append((x, y, gps.latitude, gps.longitude))
+
+    def planning_done(self, token, ok, message):
+        if self.plan is None or self.plan['token'] != token or self.state != PLAN:
+            return
+        self.plan.update(done=True, ok=bool(ok), message=message)
+
+    def image_done(self, agent, token, ok, message):
+        mission = self.agents.get(agent)
+        if mission is None or not mission.queue:
+            return
+        action = mission.queue[0]
+        if action.kind != 'image' or action.token != token:
+            return
+        action.finished = True
+        if ok:
+            mission.images_taken += 1
+            mission.imaged.append((action.viewpoint.x, action.viewpoint.y))
+            self.io.log('info', '%s: image %d taken at (%.1f, %.1f): %s' % (
+                agent, mission.images_taken, action.viewpoint.x, action.viewpoint.y, message))
+        else:
+            mission.images_failed += 1
+            self.io.log('warn', '%s: no image at (%.1f, %.1f), the mission goes on: %s' % (
+                agent, action.viewpoint.x, action.viewpoint.y, message))
+
+    # --- operator ------------------------------------------------------------------------------------------------
+    def start(self, plan=True):
+        """start_mission (``plan``) or start_mission_no_plan; returns (accepted, message)."""
+        if self.state != IDLE:
+            return False, 'refused: a mission is running (state %s); abort_mission first' % self.state
+        if self.origin is None:
+            return False, 'refused: no map origin yet (waiting for the map origin topic)'
+        if not plan:
+            missing = [name for name, path in self.paths.items() if path is None]
+            if missing:
+                return False, 'refused: no path received yet for %s' % ', '.join(missing)
+        self.mission_number += 1
+        self.mission_origin = self.origin
+        self.reason, self.last_report, self.geofence = '', None, None
+        self.step_index = self.steps = 0
+        for mission in self.agents.values():
+            mission.reset(self.paths[mission.name] or [])
+        if plan:
+            self._enter(PLAN)
+            return True, 'mission %d started: planning' % self.mission_number
+        self._enter(PREP)
+        return True, 'mission %d started without planning (paths of %s)' % (
+            self.mission_number, ', '.join('%s: %d poses' % (m.name, len(m.path)) for m in self.agents.values()))
+
+    def abort(self, reason='aborted by the operator'):
+        if self.state == IDLE:
+            return False, 'no mission is running'
+        if self.state == COMPLETE:
+            return True, 'the mission is already completing'
+        state = self.state
+        self._finish('aborted', '%s (in %s)' % (reason, state))
+        return True, 'mission %d aborted in %s: sending the drones home' % (self.mission_number, state)
+
+    def set_heartbeat(self, enabled):
+        was = self.heartbeat_enabled
+        self.heartbeat_enabled = bool(enabled)
+        if enabled and not was:
+            self.heartbeat_started_at = self.clock()
+        if not enabled and was and self.state in FLYING + (OFFBOARD_MODE, ARMING):
+            self.io.log('warn', 'heartbeat stopped during %s: every drone returns home when its watchdog fires'
+                        % self.state)
+        return True, 'heartbeat %s' % ('started' if enabled else 'stopped')
+
+    # --- timers --------------------------------------------------------------------------------------------------
+    def heartbeat_tick(self):
+        """Called at 1 Hz: heartbeats to every drone (while enabled) and the progress message."""
+        now = self.clock()
+        if self.heartbeat_enabled:
+            for mission in self.agents.values():
+                self.io.send(mission.name, mission.link.heartbeat(now))
+        self.io.mission_state(self.progress())
+
+    def step(self):
+        """Called at 10-20 Hz: resends, safety checks, and the current state's work."""
+        now = self.clock()
+        for mission in self.agents.values():
+            datagram = mission.link.resends_due(now)
+            if datagram is not None:
+                self.io.send(mission.name, datagram)
+        if self.state == IDLE:
+            return
+        if self.state in (PREP, OFFBOARD_MODE, ARMING) + FLYING:
+            self._check_lost(now)
+            self._check_battery()
+            if self.state in (CALIBRATE, PRE_RUN, RUN):
+                self._check_separation()
+            if not self._active() and self.state != COMPLETE:
+                self._finish('aborted', 'no drone left to fly (%s)' % self._statuses())
+                return
+        getattr(self, '_step_' + self.state.lower())(now)
+
+    # --- states ---------------------------------------------------------------------------------------------------
+    def _enter(self, state):
+        previous, self.state, self.state_since = self.state, state, self.clock()
+        self.io.log('info', 'mission %d: %s -> %s' % (self.mission_number, previous, state))
+        enter = getattr(self, '_enter_' + state.lower(), None)
+        if enter is not None:
+            enter()
+        self.io.mission_state(self.progress())
+
+    def _enter_plan(self):
+        self._tokens += 1
+        self.plan = dict(token=self._tokens, serials=dict(self.path_serial), done=False, ok=False, message='',
+                         done_at=None)
+        self.io.request_planning(self._tokens)
+
+    def _step_plan(self, now):
+        if not self.plan['done']:
+            return
+        if not self.plan['ok']:
+            self._finish('aborted', 'planning failed: %s' % self.plan['message'])
+            return
+        if self.plan['done_at'] is None:
+            self.plan['done_at'] = now
+        missing = [n for n in self.agents if self.path_serial[n] == self.plan['serials'][n]]
+        if not missing:
+            for mission in self.agents.values():
+                mission.reset(self.paths[mission.name])
+            self.plan = None
+            self._enter(PREP)
+        elif now - self.plan['done_at'] > self.config.path_timeout:
+            self._finish('aborted', 'the planner succeeded but sent no path for %s within %.0f s'
+                         % (', '.join(missing), self.config.path_timeout))
+
+    def _enter_prep(self):
+        if not self.heartbeat_enabled:
+            self.set_heartbeat(True)
+        now = self.clock()
+        for mission in self.agents.values():
+            mission.started_at = now
+
+    def _step_prep(self, now):
+        waiting = [m.name for m in self._active() if m.link.last_reply_at is None
+                   or m.link.last_reply_at < m.started_at]
+        if not waiting:
+            self._enter_stage(OFFBOARD_MODE, lambda m: [_Action('command', Command.SET_OFFBOARD,
+                                                                label='SET_OFFBOARD')])
+
+    def _enter_stage(self, state, make_actions):
+        for mission in self._active():
+            mission.queue = collections.deque(make_actions(mission))
+        self._enter(state)
+
+    def _advance_all(self, now):
+        """Advance every active agent's queue; True when all are empty."""
+        return all([self._advance(m, now) for m in self._active()])
+
+    def _step_offboard_mode(self, now):
+        if self._advance_all(now):
+            self._enter_stage(ARMING, lambda m: [_Action('command', Command.SET_ARM, label='SET_ARM')])
+
+    def _step_arming(self, now):
+        if self._advance_all(now):
+            self._enter_stage(TAKE_OFF, lambda m: [_Action('command', Command.GOTO, label='take-off',
+                                                           pose=Pose(0.0, 0.0, self._height(m), 0.0))])
+
+    def _step_take_off(self, now):
+        if self._advance_all(now):
+            self._enter_stage(CALIBRATE, self._calibration_actions)
+
+    def _calibration_actions(self, mission):
+        square = calibration_square(self.config.calibration_size, self._height(mission))
+        self.io.calibration_path(mission.name, square)
+        actions = []
+        for n, pose in enumerate(square[1:], 1):
+            # a pause at every corner: replies of a drone standing still pair its pose and GPS fix without the
+            # time skew of a moving drone, and a fast drone still gives enough correspondences
+            actions.append(_Action('command', Command.GOTO, pose=pose, label='calibration corner %d' % n))
+            actions.append(_Action('settle', seconds=self.config.calibration_dwell))
+        return actions
+
+    def _step_calibrate(self, now):
+        if self._advance_all(now):
+            self._enter(GENERATE_TRANSFORMS)
+
+    def _step_generate_transforms(self, now):
+        frame = self.mission_origin
+        failures = []
+        for mission in self._active():
+            local, world = [], []
+            for x, y, latitude, longitude in mission.correspondences:
+                try:
+                    world.append(frame.to_map(latitude, longitude))
+                except GeoError:
+                    continue
+                local.append((x, y))
+            try:
+                fit = estimate_transform(local, world, method=self.config.transform_method,
+                                         ransac_threshold=self.config.ransac_threshold,
+                                         min_points=self.config.min_calibration_points,
+                                         min_spread=self.config.min_calibration_spread)
+            except TransformFitError as exc:
+                failures.append('%s: %s' % (mission.name, exc))
+                continue
+            mission.fit = fit
+            self.io.log('info', '%s: %s transform local -> %s: yaw %.2f deg, t (%.2f, %.2f) m; residual RMS '
+                                '%.3f m, max %.3f m over %d of %d correspondences'
+                        % (mission.name, fit.method, GLOBAL_FRAME, math.degrees(fit.transform.yaw),
+                           fit.transform.tx, fit.transform.ty, fit.rms, fit.max_residual, int(fit.inliers.sum()),
+                           fit.total))
+            if fit.rms > self.config.max_calibration_rms:
+                failures.append('%s: calibration residual RMS %.2f m exceeds max_calibration_rms %.2f m'
+                                % (mission.name, fit.rms, self.config.max_calibration_rms))
+        if failures:
+            self._finish('aborted', 'calibration failed, refusing to fly on: ' + '; '.join(failures))
+            return
+        for mission in self._active():
+            self.io.transform_ready(mission.name, mission.fit)
+        self._enter_stage(PRE_RUN, self._pre_run_actions)
+
+    def _pre_run_actions(self, mission):
+        target = Pose(0.0, 0.0, self._height(mission), 0.0)
+        return [_Action('command', Command.GOTO, pose=self._to_local(mission, target), label='pre-run (origin)')]
+
+    def _step_pre_run(self, now):
+        if self._advance_all(now):
+            active = self._active()
+            self.steps = max([len(m.path) for m in active] + [0])
+            fence_points = list(self.region) + [(0.0, 0.0)]
+            for mission in active:
+                fence_points.extend((p.x, p.y) for p in mission.path)
+            self.geofence = Geofence(fence_points, self.config.geofence_margin)
+            self.step_index = -1
+            self._enter(RUN)
+            self._next_run_step()
+
+    def _next_run_step(self):
+        self.step_index += 1
+        if self.step_index >= self.steps:
+            left_out = ['%s (%s)' % (m.name, m.status) for m in self.agents.values() if m.status != ACTIVE]
+            if left_out:
+                self._finish('completed', 'every drone still in the mission flew its path; left out: %s'
+                             % ', '.join(left_out))
+            else:
+                self._finish('completed', 'every drone flew its path')
+            return
+        for mission in self._active():
+            if self.step_index < len(mission.path):
+                mission.queue = collections.deque(self._viewpoint_actions(mission, self.step_index))
+        self.io.mission_state(self.progress())
+
+    def _viewpoint_actions(self, mission, number):
+        pose = mission.path[number]
+        height = pose.z + self.config.altitude_step * mission.index
+        new_viewpoint = not _near(mission.imaged, pose, self.config.viewpoint_tolerance)
+        travel_yaw = pose.yaw if self.config.movement == 'towards' else 0.0
+        target = Pose(pose.x, pose.y, height, travel_yaw)
+
+        def reached(_mission=mission, _number=number):
+            _mission.visited.add(_number)
+
+        actions = [_Action('command', Command.GOTO, pose=self._to_local(mission, target),
+                           label='viewpoint %d' % number, on_done=reached)]
+        if new_viewpoint:
+            if yaw_difference(travel_yaw, 0.0) > math.radians(0.5):
+                actions.append(_Action('command', Command.GOTO, label='yaw 0 at viewpoint %d' % number,
+                                       pose=self._to_local(mission, target._replace(yaw=0.0))))
+            actions.append(_Action('settle', seconds=self.config.settle_time))
+            actions.append(_Action('image', viewpoint=target._replace(yaw=0.0), label='image %d' % number))
+        return actions
+
+    def _step_run(self, now):
+        if self._advance_all(now):
+            self._next_run_step()
+
+    def _finish(self, result, reason):
+        """Go to COMPLETE: every commanded drone still under control is sent home."""
+        self.reason = reason
+        self.result = result
+        level = 'info' if result == 'completed' else 'error'
+        self.io.log(level, 'mission %d %s: %s' % (self.mission_number, result, reason))
+        for mission in self.agents.values():
+            mission.held_with.clear()
+            if mission.status == ACTIVE:
+                mission.queue.clear()
+                if mission.commanded:
+                    mission.queue.append(_Action('command', Command.SET_RETURN_TO_HOME, label='return home'))
+                mission.status = DONE if result == 'completed' else ABORTED
+        self.plan = None
+        self._enter(COMPLETE)
+
+    def _step_complete(self, now):
+        waiting = [m for m in self.agents.values() if m.queue and m.status in (DONE, ABORTED)]
+        done = all([self._advance(m, now) for m in waiting])
+        timed_out = now - self.state_since > self.config.complete_timeout
+        if done or timed_out:
+            if timed_out and not done:
+                self.io.log('warn', 'return home not confirmed by %s within %.0f s'
+                            % (', '.join(m.name for m in waiting if m.queue), self.config.complete_timeout))
+            self.last_report = self.report()
+            self.io.log('info', 'mission report: %s' % self._report_summary(self.last_report))
+            self.set_heartbeat(False)
+            for mission in self.agents.values():
+                mission.queue.clear()
+                mission.link.pending = None  # no resends after the mission (the drones' watchdogs take over)
+            self._enter(IDLE)
+
+    # --- agent queue ---------------------------------------------------------------------------------------------
+    def _advance(self, mission, now):
+        """Run ``mission``'s queue as far as possible now; True when it is empty."""
+        while mission.queue:
+            action = mission.queue[0]
+            if action.kind == 'command':
+                if mission.held_with:
+                    return False
+                if action.command_id is None:
+                    action.started_at = now if action.started_at is None else action.started_at
+                    action.command_id, datagram = mission.link.command(action.command, now, pose=action.pose,
+                                                                       label=action.label)
+                    mission.commanded = True
+                    self.io.send(mission.name, datagram)
+                    self.io.log('debug', '%s: %s (id %d)' % (mission.name, action.label, action.command_id))
+                    return False
+                if not mission.link.is_completed(action.command_id):
+                    if action.command in (Command.SET_OFFBOARD, Command.SET_ARM) and self.state != COMPLETE \
+                            and now - action.started_at > self.config.mode_timeout:
+                        self._send_home(mission, FAILED, '%s not confirmed within %.0f s'
+                                        % (action.label, self.config.mode_timeout))
+                        return True
+                    return False
+                mission.queue.popleft()
+                if action.on_done is not None:
+                    action.on_done()
+            elif action.kind == 'settle':
+                if action.until is None:
+                    action.until = now + action.seconds
+                if now < action.until:
+                    return False
+                mission.queue.popleft()
+            elif action.kind == 'image':
+                if action.token is None:
+                    self._tokens += 1
+                    action.token = self._tokens
+                    action.deadline = now + self.config.image_timeout
+                    self.io.request_image(mission.name, action.token, len(mission.imaged), action.viewpoint)
+                    return False
+                if not action.finished:
+                    if now < action.deadline:
+                        return False
+                    mission.images_failed += 1
+                    self.io.log('warn', '%s: grab_image did not answer within %.0f s; the mission goes on'
+                                % (mission.name, self.config.image_timeout))
+                mission.queue.popleft()
+        return True
+
+    def _send_home(self, mission, status, reason):
+        """Take ``mission`` out of the mission (lost, battery, geofence, failure) and send it home."""
+        mission.status, mission.reason = status, reason
+        mission.queue.clear()
+        for other in self.agents.values():
+            other.held_with.discard(mission.name)
+        mission.held_with.clear()
+        level = 'error' if status in (LOST, FAILED) else 'warn'
+        remaining = mission.unvisited_viewpoints(self.config.viewpoint_tolerance) if self.state == RUN else []
+        self.io.log(level, '%s %s: %s%s' % (mission.name, status, reason,
+                                            '; %d viewpoints left unvisited' % len(remaining) if remaining else ''))
+        if mission.commanded:
+            _, datagram = mission.link.command(Command.SET_RETURN_TO_HOME, self.clock(), label='return home')
+            self.io.send(mission.name, datagram)
+
+    # --- safety ---------------------------------------------------------------------------------------------------
+    def _check_lost(self, now):
+        if not self.config.enable_lost_detection:
+            return
+        for mission in self._active():
+            last = mission.link.last_reply_at
+            since = mission.started_at if last is None or last < mission.started_at else last
+            if now - since > self.config.lost_timeout:
+                what = 'no heartbeat reply' if last is None or last < mission.started_at else \
+                    'no heartbeat reply for %.1f s' % (now - last)
+                self._send_home(mission, LOST, '%s (lost_timeout %.0f s)' % (what, self.config.lost_timeout))
+
+    def _check_battery(self):
+        if not self.config.enable_battery_rtl:
+            return
+        for mission in self._active():
+            battery = mission.link.battery
+            if battery is not None and battery < self.config.battery_rtl_fraction:
+                self._send_home(mission, RETURNED if mission.commanded else FAILED, 'battery at %.0f%%, below battery_rtl_fraction %.0f%%'
+                                % (100 * battery, 100 * self.config.battery_rtl_fraction))
+
+    def _check_geofence(self, mission):
+        """At each heartbeat reply in RUN: GEOFENCE_CONFIRMATIONS replies in a row outside -> sent home."""
+        if not self.config.enable_geofence or self.geofence is None:
+            return
+        position = self.map_position(mission)
+        if position is None:
+            return
+        outside = self.geofence.outside_by(position[0], position[1])
+        mission.fence_strikes = mission.fence_strikes + 1 if outside > 0 else 0
+        if mission.fence_strikes >= GEOFENCE_CONFIRMATIONS:
+            self._send_home(mission, RETURNED, 'geofence: %.1f m outside the planned region + %.0f m margin '
+                            '(%d replies in a row)' % (outside, self.config.geofence_margin, mission.fence_strikes))
+
+    def _check_separation(self):
+        if not self.config.enable_separation:
+            return
+        active = self._active()
+        positions = {m.name: self.map_position(m) for m in active}
+        positions = {name: p for name, p in positions.items() if p is not None}
+        close = close_pairs(positions, self.config.min_separation)
+        for a, b, distance in close:
+            for name, other in ((a, b), (b, a)):
+                mission = self.agents[name]
+                if other in mission.held_with:
+                    continue
+                if not mission.held_with:
+                    self._hold(mission)
+                mission.held_with.add(other)
+            self.io.log('error', 'separation: %s and %s are %.2f m apart (min_separation %.2f m): holding both'
+                        % (a, b, distance, self.config.min_separation))
+        release_at = self.config.min_separation + self.config.separation_hysteresis
+        for mission in active:
+            for other in list(mission.held_with):
+                p, q = positions.get(mission.name), positions.get(other)
+                if p is not None and q is not None and math.dist(p, q) >= release_at:
+                    mission.held_with.discard(other)
+                    if not mission.held_with:
+                        self.io.log('info', 'separation: %s released (%.2f m from %s)'
+                                    % (mission.name, math.dist(p, q), other))
+
+    def _hold(self, mission):
+        """Stop ``mission`` where it is; the interrupted GOTO is re-sent when it is released."""
+        if mission.queue and mission.queue[0].kind == 'command':
+            mission.queue[0].command_id = None
+        pose = mission.link.local_pose
+        if pose is not None:
+            _, datagram = mission.link.goto(pose, self.clock(), label='hold')
+            mission.commanded = True
+            self.io.send(mission.name, datagram)
+
+    # --- geometry -------------------------------------------------------------------------------------------------
+    def _height(self, mission):
+        return self.config.hover_height + self.config.altitude_step * mission.index
+
+    def _to_local(self, mission, pose):
+        return mission.transform.inverse().apply_pose(pose)
+
+    def global_pose(self, mission):
+        """The drone's pose in pegasus_map from its local pose and transform (None before calibration)."""
+        if mission.transform is None or mission.link.local_pose is None:
+            return None
+        return mission.transform.apply_pose(mission.link.local_pose)
+
+    def map_position(self, mission):
+        """(x, y, z) in pegasus_map for the safety checks: x, y from GPS (independent of the calibration) or
+        the calibrated local pose, z the local height."""
+        link = mission.link
+        if link.local_pose is None:
+            return None
+        frame = self.mission_origin or self.origin
+        if link.gps is not None and frame is not None:
+            try:
+                x, y = frame.to_map(link.gps.latitude, link.gps.longitude)
+                return x, y, link.local_pose.z
+            except GeoError:
+                pass
+        pose = self.global_pose(mission)
+        return None if pose is None else (pose.x, pose.y, pose.z)
+
+    # --- reporting ------------------------------------------------------------------------------------------------
+    def _active(self):
+        return [m for m in self.agents.values() if m.status == ACTIVE]
+
+    def _statuses(self):
+        return ', '.join('%s %s%s' % (m.name, m.status, ' (%s)' % m.reason if m.reason else '')
+                         for m in self.agents.values())
+
+    def progress(self):
+        """The mission progress message (JSON-able)."""
+        agents = []
+        for mission in self.agents.values():
+            link = mission.link
+            entry = collections.OrderedDict([
+                ('name', mission.name), ('status', mission.status), ('reason', mission.reason),
+                ('path_index', len(mission.visited)), ('path_length', len(mission.path)),
+                ('images', mission.images_taken), ('held', sorted(mission.held_with)),
+                ('mode', link.state.mode if link.state is not None else None),
+                ('armed', link.state.armed if link.state is not None else None),
+                ('battery', link.battery),
+                ('last_reply_age', None if link.last_reply_at is None else round(self.clock() - link.last_reply_at, 2)),
+            ])
+            if mission.fit is not None:
+                t = mission.fit.transform
+                entry['transform'] = dict(yaw_deg=round(math.degrees(t.yaw), 4), x=round(t.tx, 4),
+                                          y=round(t.ty, 4), rms=round(mission.fit.rms, 4))
+            agents.append(entry)
+        state = collections.OrderedDict([
+            ('state', self.state), ('mission', self.mission_number), ('reason', self.reason),
+            ('step', max(self.step_index, 0) if self.state == RUN else None), ('steps', self.steps),
+            ('heartbeat', self.heartbeat_enabled), ('agents', agents),
+            ('lost', [m.name for m in self.agents.values() if m.status == LOST]),
+            ('held', [m.name for m in self.agents.values() if m.held_with]),
+        ])
+        if self.last_report is not None:
+            state['report'] = self.last_report
+        return state
+
+    def report(self):
+        agents = collections.OrderedDict()
+        for mission in self.agents.values():
+            agents[mission.name] = collections.OrderedDict([
+                ('status', mission.status), ('reason', mission.reason),
+                ('visited', len(mission.visited)), ('path_length', len(mission.path)),
+                ('images', mission.images_taken), ('images_failed', mission.images_failed),
+                ('unvisited_viewpoints', mission.unvisited_viewpoints(self.config.viewpoint_tolerance)),
+            ])
+        return collections.OrderedDict([
+            ('mission', self.mission_number), ('result', self.result), ('reason', self.reason),
+            ('lost', [m.name for m in self.agents.values() if m.status == LOST]), ('agents', agents)])
+
+    @staticmethod
+    def _report_summary(report):
+        parts = ['%s: %s' % (report['result'], report['reason'])]
+        for name, entry in report['agents'].items():
+            parts.append('%s %s%s, %d/%d poses, %d images, %d viewpoints unvisited' % (
+                name, entry['status'], ' (%s)' % entry['reason'] if entry['reason'] else '', entry['visited'],
+                entry['path_length'], entry['images'], len(entry['unvisited_viewpoints'])))
+        return '; '.join(parts)
+
+
+__all__ = ['STATES', 'MissionConfig', 'MissionController', 'MissionIO', 'AgentSpec', 'Pose', 'PoseError',
+           'IDLE', 'PLAN', 'PREP', 'OFFBOARD_MODE', 'ARMING', 'TAKE_OFF', 'CALIBRATE', 'GENERATE_TRANSFORMS',
+           'PRE_RUN', 'RUN', 'COMPLETE', 'wrap_angle']

@@ -1,0 +1,271 @@
+"""pegasus_net_sim: the wireless mesh between the GCS and the drones, emulated with ns-3 in real time
+(thesis §3.2.2.1, pegasus-net-sim).
+
+One ns-3 node per drone (named by its namespace) plus ``control_station``; 802.11a in ad-hoc mode over a
+YansWifiChannel (or ns-3's 802.11s stack, ``~stack: 80211s``), OLSR with the thesis' simulation intervals and
+static neighbour caches (no ARP). Every row of the proxy table is a real UDP socket on 127.0.0.1:port: what
+arrives enters the simulation at that node and leaves at the node owning ``virtual_peer_port``, from the
+real socket of that port to 127.0.0.1:peer_port (see :mod:`pegasus_ros.network.proxy_table`). Drone nodes
+follow ``<ns>/ground_truth/pose``; the station stays at ``~station_position``. Every ``~trace_period`` each
+node's average signal and noise of the frames it received is sent as ``/<node>/<signal>/<noise>`` from UDP
+``~trace_source_port`` to ``~trace_port`` (``/<node>/nan/nan`` when it heard nothing), for
+pegasus_network_status_util_node.
+
+Direct range with the defaults (log-distance loss, exponent 3, 46.68 dB at 1 m, 16 dBm, frames below
+-82 dBm are not detected): 51.4 m between any two nodes, so at the thesis' 40 m mesh range a drone 70 m from
+the station is reached only through a relay.
+
+Start-up (loading ns-3 and compiling the data plane) takes 15–30 s: wait for ``~ready``. Without the ns3
+package the node exits with status 1 and says how to install it.
+
+:ROS Parameters:
+    ``~count`` (int, 3): drones uav0 … uav{count-1} when ``~drones`` is not given.
+    ``~drones`` (list of str): the drone namespaces (default from ``~count``).
+    ``~proxy_table`` (dict node -> list of {port, peer_port, virtual_peer_port[, flow]}): default the
+    reference's table for the drones (see README), every port shifted by ``~port_offset`` (int, 0).
+    ``~station_position`` ([x, y, z] in ``world``, [0, 0, 0]).
+    ``~pose_topic`` (str, ``ground_truth/pose``): followed as ``<ns>/<pose_topic>``; ``~frame`` (``world``):
+    poses in other frames are ignored with a throttled warning. A drone stays at the station's position
+    until its first pose.
+    ``~position_rate`` (Hz, 10): how often moved nodes are updated in the simulation.
+    ``~stack`` (``adhoc`` | ``80211s``, adhoc), ``~wifi_standard`` (``80211a``), ``~wifi_mode``
+    (``OfdmRate24Mbps``, used for data, control and broadcast frames), ``~tx_power_dbm`` (16).
+    ``~propagation_loss_model`` (``ns3::LogDistancePropagationLossModel``) and
+    ``~propagation_loss_attributes`` (dict attribute -> value, {}).
+    ``~olsr_hello_interval`` (2 s), ``~olsr_tc_interval``, ``~olsr_mid_interval``, ``~olsr_hna_interval``
+    (5 s): thesis Table 4.4.
+    ``~trace_source_port`` (1999), ``~trace_port`` (2999), ``~trace_period`` (0.1 s).
+    ``~pcap_prefix`` (str, ''): when set, a pcap (radiotap) per device, ``<prefix>-<node id>-0.pcap``.
+    ``~statistics_prefix`` (str, ``$ROS_HOME/pegasus_net_sim``): ``<prefix>.json`` and ``<prefix>.png``
+    written at shutdown; ``~statistics_period`` (1 s).
+    ``~ready_timeout`` (s, 20): ``~ready`` is published when the station has a route to every drone, or
+    after this long.
+:ROS Publishers:
+    ``~ready`` (std_msgs/Bool, latched): true once the emulator forwards.
+    ``~statistics`` (std_msgs/String, JSON every ``~statistics_period``): datagrams per proxy row, frames
+    and bytes on the air by kind and by flow, every node's OLSR routes (destination, next hop, hops).
+:ROS Subscribers:
+    ``<ns>/<pose_topic>`` (geometry_msgs/PoseStamped, frame ``world``) per drone.
+:ROS Services:
+    none.
+"""
+import math
+import os
+import sys
+import threading
+import time
+
+import rospkg
+import rospy
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import Bool, String
+
+from pegasus_ros.network import statistics
+from pegasus_ros.network.emulator import (Emulator, EmulatorError, MeshConfig, Ns3Missing, direct_range,
+                                          load_ns3)
+from pegasus_ros.network.proxy_table import (STATION, ProxyTableError, as_parameter, default_proxy_table,
+                                             drone_names, node_names, parse_proxy_table, validate)
+
+
+def parse_position(value, name):
+    try:
+        values = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise ValueError('%s %r is not [x, y, z]' % (name, value))
+    if len(values) == 2:
+        values.append(0.0)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise ValueError('%s %r is not a finite [x, y, z]' % (name, value))
+    return tuple(values)
+
+
+def read_config():
+    """(MeshConfig, node parameters) from the private parameters; raises ValueError on bad ones."""
+    port_offset = int(rospy.get_param('~port_offset', 0))
+    table_param = rospy.get_param('~proxy_table', None)
+    if table_param:
+        table = parse_proxy_table(table_param)
+    else:
+        drones = rospy.get_param('~drones', None) or drone_names(int(rospy.get_param('~count', 3)))
+        table = default_proxy_table([str(d).strip('/') for d in drones], port_offset)
+    trace_source_port = int(rospy.get_param('~trace_source_port', 1999))
+    trace_port = int(rospy.get_param('~trace_port', 2999))
+    validate(table, reserved_ports=(trace_source_port,))
+    olsr = dict(HelloInterval=rospy.get_param('~olsr_hello_interval', 2.0),
+                TcInterval=rospy.get_param('~olsr_tc_interval', 5.0),
+                MidInterval=rospy.get_param('~olsr_mid_interval', 5.0),
+                HnaInterval=rospy.get_param('~olsr_hna_interval', 5.0))
+    attributes = rospy.get_param('~propagation_loss_attributes', {}) or {}
+    if not isinstance(attributes, dict):
+        raise ValueError('propagation_loss_attributes must be a mapping, got %r' % (attributes,))
+    config = MeshConfig(
+        table=table,
+        station_position=parse_position(rospy.get_param('~station_position', [0.0, 0.0, 0.0]), 'station_position'),
+        stack=rospy.get_param('~stack', 'adhoc'),
+        wifi_standard=rospy.get_param('~wifi_standard', '80211a'),
+        wifi_mode=rospy.get_param('~wifi_mode', 'OfdmRate24Mbps'),
+        tx_power_dbm=float(rospy.get_param('~tx_power_dbm', 16.0)),
+        loss_model=rospy.get_param('~propagation_loss_model', 'ns3::LogDistancePropagationLossModel'),
+        loss_attributes=attributes,
+        olsr_intervals=olsr,
+        trace_source_port=trace_source_port,
+        trace_port=trace_port,
+        trace_period=float(rospy.get_param('~trace_period', 0.1)),
+        pcap_prefix=rospy.get_param('~pcap_prefix', ''))
+    config.validate()
+    options = dict(
+        pose_topic=rospy.get_param('~pose_topic', 'ground_truth/pose').strip('/'),
+        frame=rospy.get_param('~frame', 'world'),
+        position_rate=float(rospy.get_param('~position_rate', 10.0)),
+        statistics_prefix=rospy.get_param('~statistics_prefix', '') or os.path.join(rospkg.get_ros_home(),
+                                                                                     'pegasus_net_sim'),
+        statistics_period=float(rospy.get_param('~statistics_period', 1.0)),
+        ready_timeout=float(rospy.get_param('~ready_timeout', 20.0)))
+    if not options['position_rate'] > 0 or not options['statistics_period'] > 0:
+        raise ValueError('position_rate and statistics_period must be positive')
+    return config, options
+
+
+class NetSimNode:
+    """The ROS side: poses in, readiness and statistics out. Subscribes before the emulator exists, so the
+    poses that arrive while ns-3 loads become the nodes' initial positions."""
+
+    def __init__(self, config, pose_topic, frame, position_rate, statistics_prefix,
+                 statistics_period, ready_timeout):
+        self.emulator = None
+        self.config = config
+        self.frame = frame
+        self.position_rate = position_rate
+        self.statistics_prefix = statistics_prefix
+        self.statistics_period = statistics_period
+        self.ready_timeout = ready_timeout
+        self.drones = [n for n in node_names(config.table) if n != STATION]
+        self.lock = threading.Lock()
+        self.pending = {}   # drone -> latest position not yet applied
+        self.ready = False
+        self.ready_pub = rospy.Publisher('~ready', Bool, queue_size=1, latch=True)
+        self.statistics_pub = rospy.Publisher('~statistics', String, queue_size=1)
+        self.subscribers = [rospy.Subscriber('%s/%s' % (drone, pose_topic), PoseStamped, self.on_pose,
+                                             callback_args=drone, queue_size=5) for drone in self.drones]
+
+    def on_pose(self, msg, drone):
+        if msg.header.frame_id.lstrip('/') != self.frame:
+            rospy.logwarn_throttle(5.0, 'net_sim: pose of %s in frame %r ignored (expected %r)'
+                                   % (drone, msg.header.frame_id, self.frame))
+            return
+        p = msg.pose.position
+        position = (p.x, p.y, p.z)
+        if not all(math.isfinite(v) for v in position):
+            rospy.logwarn_throttle(5.0, 'net_sim: pose of %s is not finite %r: ignored' % (drone, position))
+            return
+        with self.lock:
+            self.pending[drone] = position
+
+    def attach(self, emulator):
+        """Starts ``emulator`` with the positions received so far and forwards the next ones to it."""
+        with self.lock:
+            self.config.initial_positions.update(self.pending)
+            self.pending = {}
+        if self.config.initial_positions:
+            rospy.loginfo('net_sim: initial positions %s' % ', '.join(
+                '%s (%.1f, %.1f, %.1f)' % ((name,) + tuple(p)) for name, p in self.config.initial_positions.items()))
+        emulator.start()
+        self.emulator = emulator
+
+    def push_positions(self):
+        with self.lock:
+            pending, self.pending = self.pending, {}
+        for drone, position in pending.items():
+            self.emulator.set_position(drone, *position)
+
+    def check_ready(self, started, snapshot):
+        if self.ready:
+            return
+        routes = snapshot.get('routes', {}).get(STATION, [])
+        reached = {r['destination'] for r in routes}
+        missing = [d for d in self.drones if d not in reached]
+        waited = time.monotonic() - started
+        if missing and waited < self.ready_timeout:
+            return
+        if missing:
+            rospy.logwarn('net_sim: no OLSR route yet from the station to %s after %.0f s; forwarding anyway'
+                          % (', '.join(missing), waited))
+        else:
+            rospy.loginfo('net_sim: ready, routes from the station: %s'
+                          % ', '.join('%s via %s (%d hops)' % (r['destination'], r['next_hop'], r['hops'])
+                                      for r in routes))
+        self.ready = True
+        self.ready_pub.publish(Bool(data=True))
+
+    def summary(self, snapshot):
+        return statistics.summarize(snapshot, extra=dict(
+            nodes=node_names(self.config.table), proxy_table=as_parameter(self.config.table),
+            direct_range_m=direct_range(self.config)))
+
+    def spin(self):
+        started = time.monotonic()
+        next_statistics = started
+        rate = rospy.Rate(self.position_rate)
+        while not rospy.is_shutdown():
+            if not self.emulator.running():
+                rospy.logfatal('net_sim: the simulation stopped unexpectedly')
+                return False
+            self.push_positions()
+            now = time.monotonic()
+            if not self.ready or now >= next_statistics:
+                snapshot = self.emulator.snapshot()
+                self.check_ready(started, snapshot)
+                if now >= next_statistics:
+                    next_statistics = now + self.statistics_period
+                    self.statistics_pub.publish(String(data=statistics.json.dumps(self.summary(snapshot))))
+            try:
+                rate.sleep()
+            except rospy.ROSInterruptException:
+                break
+        return True
+
+    def shutdown(self):
+        if self.emulator is None:
+            return
+        last = self.emulator.stop()
+        if last is None:
+            return
+        summary = self.summary(last)
+        try:
+            statistics.write_json(self.statistics_prefix + '.json', summary)
+            statistics.write_chart(self.statistics_prefix + '.png', summary)
+            rospy.loginfo('net_sim: statistics written to %s.json and .png' % self.statistics_prefix)
+        except (OSError, ValueError) as exc:
+            rospy.logerr('net_sim: cannot write the statistics to %s: %s' % (self.statistics_prefix, exc))
+
+
+def main():
+    rospy.init_node('pegasus_net_sim')
+    try:
+        config, options = read_config()
+    except (ValueError, TypeError, ProxyTableError, EmulatorError) as exc:
+        rospy.logfatal('net_sim: bad parameters: %s' % exc)
+        sys.exit(2)
+    span = direct_range(config)
+    rospy.loginfo('net_sim: nodes %s, %s, direct range %s; loading ns-3 (10-20 s)'
+                  % (', '.join(node_names(config.table)), config.stack,
+                     '%.1f m' % span if span else 'set by %s' % config.loss_model))
+    node = NetSimNode(config, **options)
+    try:
+        ns3 = load_ns3()
+    except Ns3Missing as exc:
+        rospy.logfatal('net_sim: %s' % exc)
+        sys.exit(1)
+    try:
+        node.attach(Emulator(config, ns3))
+    except EmulatorError as exc:
+        rospy.logfatal('net_sim: cannot start the emulator: %s' % exc)
+        sys.exit(1)
+    rospy.loginfo('net_sim: forwarding %d proxy ports; waiting for OLSR routes'
+                  % sum(len(rows) for rows in config.table.values()))
+    try:
+        ok = node.spin()
+    finally:
+        node.shutdown()
+    if not ok:
+        sys.exit(1)

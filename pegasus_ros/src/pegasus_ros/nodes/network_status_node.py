@@ -1,0 +1,77 @@
+"""pegasus_network_status_util_node: the mesh's signal-to-noise ratio per node as ROS topics (thesis §3.2.3;
+the original was C++).
+
+Reads the emulator's trace datagrams ``/<node>/<signal dBm>/<noise dBm>`` on UDP ``~udp_port`` and publishes
+signal − noise on ``<topic_prefix>/<node>``, creating a publisher when a node first appears. A node that heard
+nothing in the last window (``/<node>/nan/nan``) gets NaN. Malformed datagrams are ignored with a throttled
+log line.
+
+:ROS Parameters:
+    ``~udp_port`` (int, 2999), ``~host`` (str, 127.0.0.1): where the traces arrive.
+    ``~topic_prefix`` (str, ``pegasus/network/snr``): relative, so ``/pegasus/network/snr/<node>`` in the
+    root namespace, as the original.
+:ROS Publishers:
+    ``<topic_prefix>/<node>`` (std_msgs/Float64, dB): one per node seen.
+:ROS Subscribers:
+    none.
+:ROS Services:
+    none.
+"""
+import socket
+import sys
+
+import rospy
+from std_msgs.msg import Float64
+
+from pegasus_ros.network.snr import TraceFormatError, parse_trace, snr_db
+
+
+class NetworkStatusNode:
+    def __init__(self, sock, topic_prefix):
+        self.sock = sock
+        self.topic_prefix = topic_prefix.rstrip('/')
+        self.publishers = {}
+        self.malformed = 0
+
+    def handle(self, data):
+        try:
+            node, signal, noise = parse_trace(data)
+        except TraceFormatError as exc:
+            self.malformed += 1
+            rospy.logwarn_throttle(5.0, 'network_status: malformed trace datagram ignored (%d so far): %s'
+                                   % (self.malformed, exc))
+            return
+        publisher = self.publishers.get(node)
+        if publisher is None:
+            publisher = rospy.Publisher('%s/%s' % (self.topic_prefix, node), Float64, queue_size=10)
+            self.publishers[node] = publisher
+            rospy.loginfo('network_status: publishing the SNR of %s on %s' % (node, publisher.resolved_name))
+        publisher.publish(Float64(data=snr_db(signal, noise)))
+
+    def spin(self):
+        while not rospy.is_shutdown():
+            try:
+                data = self.sock.recv(4096)
+            except socket.timeout:
+                continue
+            except OSError as exc:
+                rospy.logerr_throttle(5.0, 'network_status: receive failed: %s' % exc)
+                rospy.sleep(0.1)
+                continue
+            self.handle(data)
+
+
+def main():
+    rospy.init_node('pegasus_network_status_util_node')
+    host = rospy.get_param('~host', '127.0.0.1')
+    port = int(rospy.get_param('~udp_port', 2999))
+    topic_prefix = rospy.get_param('~topic_prefix', 'pegasus/network/snr')
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        rospy.logfatal('network_status: cannot listen on UDP %s:%d: %s' % (host, port, exc))
+        sys.exit(1)
+    sock.settimeout(0.5)
+    rospy.loginfo('network_status: listening on UDP %s:%d' % (host, port))
+    NetworkStatusNode(sock, topic_prefix).spin()

@@ -1,0 +1,273 @@
+"""pegasus_planner: coverage paths for several drones over a selected polygon (thesis section 3.3.2).
+
+The operator selects a polygon (rviz or mapviz); ``start_planning`` builds the viewpoint grid and plans one
+path per drone that keeps the fleet inside mesh range (see :mod:`pegasus_ros.planning`), and publishes the
+paths and markers. Each private parameter falls back to the original system's global name, so the
+original's launch files work unchanged.
+
+:ROS Parameters:
+    ``~agents`` (list of str, default [uav0, uav1, uav2]; global fallback ``pegasus_mavros_namespaces``, whose
+    ``/uavN/mavros`` entries are reduced to ``uavN``): the drones' namespaces.
+    ``~agents_hover_height`` (float, 30; global ``agents_hover_height``): z of every pose, m.
+    ``~grid_size`` (float, 10; global ``grid_size``): viewpoint cell size, m (unless the camera parameters
+    below are given).
+    ``~camera_file`` (str, unset), ``~front_overlap``, ``~side_overlap`` (%, unset): when all three are set,
+    the cell size is the viewpoint spacing of that camera at agents_hover_height (QGroundControl's formula).
+    ``~mesh_distance`` (float, 40; global ``mesh_distance``): radio range between drones and to the station, m.
+    ``~control_station_position`` ([x, y], [0, 0]; global ``control_station_position``, also as the string
+    "[0, 0]"): the GCS in pegasus_map.
+    ``~mesh_constraint`` (connected | pairwise | original, connected), ``~station_distance`` (3d | ground, 3d).
+    ``~depth_exit`` (16), ``~c_power`` (0.4), ``~retry_threshold`` (8), ``~early_exit`` (1024),
+    ``~num_directions`` (9 or 4): the thesis' A* parameters (globals ``param_depth_exit``, ``param_c_power``,
+    ``param_retry_threshold``, ``param_early_exit``, ``param_num_directions``).
+    ``~algorithm`` (str, the planner's default): ``thesis`` for the thesis' iterative A*.
+    ``~max_cells`` (int, 2000): refuse grids with more cells.
+    ``~frame_id`` (str, pegasus_map): the global map frame; polygons in other frames are transformed with tf2.
+:ROS Subscribers:
+    ``/pegasus/region_selected`` and ``/mapviz/region_selected`` (geometry_msgs/PolygonStamped).
+:ROS Publishers:
+    ``/pegasus/<agent>/path`` (nav_msgs/Path, latched), ``/pegasus/grid_markers``
+    (visualization_msgs/MarkerArray, latched: polygon, viewpoints, uncovered viewpoints, paths, start/end
+    labels, pose indices), ``/pegasus/region`` (geometry_msgs/PolygonStamped, latched: the accepted polygon in
+    frame_id, echoed as soon as it is received).
+:ROS Services:
+    ``start_planning`` (std_srvs/Trigger): plan for the last polygon; success false with the reason when there
+    is none, it is invalid, the grid is too large or no start is feasible; the message of a success
+    summarises the plan.
+"""
+import ast
+import math
+import threading
+
+import rospy
+import tf2_geometry_msgs  # noqa: F401  (registers PointStamped with tf2)
+import tf2_ros
+from geometry_msgs.msg import Point, PointStamped, PolygonStamped, Point32, PoseStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import ColorRGBA
+from std_srvs.srv import Trigger, TriggerResponse
+from visualization_msgs.msg import Marker, MarkerArray
+
+from pegasus_ros.planning import PlannerConfig, PlanningError, plan_coverage, validate_polygon
+
+AGENT_COLOURS = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16),
+                 (0.58, 0.4, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5)]
+
+
+def agent_name(namespace):
+    """``uav0`` for ``uav0``, ``/uav0``, ``/uav0/mavros`` (the original listed mavros namespaces)."""
+    parts = [p for p in str(namespace).strip().split('/') if p]
+    if parts and parts[-1] == 'mavros':
+        parts = parts[:-1]
+    if not parts:
+        raise ValueError('agent namespace %r has no name' % (namespace,))
+    return parts[-1]
+
+
+def parse_position(value):
+    """[x, y] from a list or the original's string "[x, y]"."""
+    if isinstance(value, str):
+        try:
+            value = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            raise ValueError('control_station_position %r is not "[x, y]"' % value)
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError('control_station_position %r is not [x, y]' % (value,))
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError('control_station_position %r is not finite' % (value,))
+    return x, y
+
+
+def yaw_quaternion(yaw):
+    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
+class PlannerNode(object):
+    def __init__(self, config, frame_id='pegasus_map', tf_buffer=None):
+        self.config = config
+        self.frame_id = frame_id
+        self.tf_buffer = tf_buffer
+        self._lock = threading.Lock()
+        self._region = None          # list of (x, y) in frame_id
+        self._region_error = None    # why the last polygon was rejected
+        self.path_publishers = {
+            agent: rospy.Publisher('/pegasus/%s/path' % agent, Path, queue_size=1, latch=True)
+            for agent in config.agents}
+        self.marker_publisher = rospy.Publisher('/pegasus/grid_markers', MarkerArray, queue_size=1, latch=True)
+        self.region_publisher = rospy.Publisher('/pegasus/region', PolygonStamped, queue_size=1, latch=True)
+        self.subscribers = [rospy.Subscriber(topic, PolygonStamped, self.on_region, callback_args=topic,
+                                             queue_size=2)
+                            for topic in ('/pegasus/region_selected', '/mapviz/region_selected')]
+        self.service = rospy.Service('start_planning', Trigger, self.on_start_planning)
+
+    # -- input -------------------------------------------------------------------------------------------
+    def on_region(self, msg, topic):
+        try:
+            points = self.to_map_frame(msg)
+        except ValueError as exc:
+            with self._lock:
+                self._region, self._region_error = None, 'polygon on %s rejected: %s' % (topic, exc)
+            rospy.logerr('pegasus_planner: %s', self._region_error)
+            return
+        with self._lock:
+            self._region, self._region_error = points, None
+        rospy.loginfo('pegasus_planner: polygon of %d vertices received on %s', len(points), topic)
+        echo = PolygonStamped()
+        echo.header.stamp = rospy.Time.now()
+        echo.header.frame_id = self.frame_id
+        echo.polygon.points = [Point32(x=x, y=y, z=0.0) for x, y in points]
+        self.region_publisher.publish(echo)
+
+    def to_map_frame(self, msg):
+        """The polygon's (x, y) vertices in frame_id (tf2 for another frame); ValueError if impossible."""
+        frame = msg.header.frame_id.lstrip('/')
+        points = [(p.x, p.y, p.z) for p in msg.polygon.points]
+        if frame in ('', self.frame_id):
+            return [(x, y) for x, y, _ in points]
+        if self.tf_buffer is None:
+            raise ValueError('frame %r is not %s and no tf2 buffer is available' % (frame, self.frame_id))
+        try:
+            transform = self.tf_buffer.lookup_transform(self.frame_id, frame, rospy.Time(0), rospy.Duration(0.5))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as exc:
+            raise ValueError('no transform from %r to %s: %s' % (frame, self.frame_id, exc))
+        result = []
+        for x, y, z in points:
+            stamped = PointStamped(point=Point(x=x, y=y, z=z))
+            stamped.header.frame_id = frame
+            out = tf2_geometry_msgs.do_transform_point(stamped, transform)
+            result.append((out.point.x, out.point.y))
+        return result
+
+    # -- planning ----------------------------------------------------------------------------------------
+    def on_start_planning(self, _request):
+        with self._lock:
+            region, error = self._region, self._region_error
+        if region is None:
+            reason = error or 'no polygon received yet (publish a geometry_msgs/PolygonStamped on ' \
+                              '/pegasus/region_selected or /mapviz/region_selected)'
+            rospy.logerr('pegasus_planner: start_planning refused: %s', reason)
+            return TriggerResponse(success=False, message=reason)
+        try:
+            polygon = validate_polygon(region)
+            result = plan_coverage(polygon, self.config)
+        except PlanningError as exc:
+            rospy.logerr('pegasus_planner: start_planning failed: %s', exc)
+            return TriggerResponse(success=False, message='planning failed: %s' % exc)
+        except Exception as exc:  # a planner bug must not take the node down
+            rospy.logerr('pegasus_planner: unexpected planner error: %r', exc)
+            return TriggerResponse(success=False, message='planner error: %r' % exc)
+        self.publish(polygon, result)
+        summary = result.summary()
+        rospy.loginfo('pegasus_planner: %s', summary)
+        for note in result.notes:
+            rospy.logwarn('pegasus_planner: %s', note)
+        return TriggerResponse(success=True, message=summary)
+
+    def publish(self, polygon, result):
+        stamp = rospy.Time.now()
+        for agent, publisher in self.path_publishers.items():
+            path = Path()
+            path.header.stamp = stamp
+            path.header.frame_id = self.frame_id
+            for x, y, z, yaw in result.paths.get(agent, []):
+                pose = PoseStamped()
+                pose.header = path.header
+                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+                (pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z,
+                 pose.pose.orientation.w) = yaw_quaternion(yaw)
+                path.poses.append(pose)
+            publisher.publish(path)
+        self.marker_publisher.publish(self.markers(polygon, result, stamp))
+
+    def markers(self, polygon, result, stamp):
+        markers = MarkerArray()
+        clear = Marker(action=Marker.DELETEALL)
+        clear.header.frame_id = self.frame_id
+        markers.markers.append(clear)
+
+        def marker(ns, marker_id, kind, colour, scale):
+            m = Marker(ns=ns, id=marker_id, type=kind, action=Marker.ADD)
+            m.header.stamp, m.header.frame_id = stamp, self.frame_id
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = m.scale.z = scale
+            m.color = ColorRGBA(colour[0], colour[1], colour[2], 1.0)
+            markers.markers.append(m)
+            return m
+
+        outline = marker('polygon', 0, Marker.LINE_STRIP, (1.0, 1.0, 0.0), 0.3)
+        outline.points = [Point(x=x, y=y, z=0.0) for x, y in list(polygon) + [polygon[0]]]
+        grid = marker('viewpoints', 0, Marker.SPHERE_LIST, (0.2, 0.8, 1.0), 1.0)
+        grid.points = [Point(x=x, y=y, z=0.0) for x, y in result.viewpoints]
+        if result.uncovered:
+            missed = marker('uncovered', 0, Marker.SPHERE_LIST, (1.0, 0.0, 0.0), 1.5)
+            missed.points = [Point(x=x, y=y, z=0.0) for x, y in result.uncovered]
+        for index, agent in enumerate(self.config.agents):
+            poses = result.paths.get(agent, [])
+            if not poses:
+                continue
+            colour = AGENT_COLOURS[index % len(AGENT_COLOURS)]
+            line = marker('path/' + agent, 0, Marker.LINE_STRIP, colour, 0.25)
+            line.points = [Point(x=x, y=y, z=z) for x, y, z, _ in poses]
+            for label_id, (label, pose) in enumerate((('%s start' % agent, poses[0]), ('%s end' % agent, poses[-1]))):
+                text = marker('labels/' + agent, label_id, Marker.TEXT_VIEW_FACING, colour, 1.5)
+                text.text = label
+                text.pose.position.x, text.pose.position.y, text.pose.position.z = pose[0], pose[1], pose[2] + 2.0
+            for pose_index, pose in enumerate(poses):
+                text = marker('indices/' + agent, pose_index, Marker.TEXT_VIEW_FACING, colour, 1.0)
+                text.text = str(pose_index)
+                text.pose.position.x, text.pose.position.y, text.pose.position.z = pose[0], pose[1], pose[2] + 0.8
+        return markers
+
+
+def _param(private, original, default):
+    """A private parameter, else the original system's global name, else the default."""
+    if rospy.has_param('~' + private):
+        return rospy.get_param('~' + private)
+    if original and rospy.has_param(original):
+        return rospy.get_param(original)
+    return default
+
+
+def read_config():
+    defaults = PlannerConfig()
+    agents = [agent_name(a) for a in _param('agents', 'pegasus_mavros_namespaces', list(defaults.agents))]
+    camera_file = _param('camera_file', None, defaults.camera_file) or None
+    kwargs = dict(
+        agents=agents,
+        agents_hover_height=float(_param('agents_hover_height', 'agents_hover_height', defaults.agents_hover_height)),
+        grid_size=float(_param('grid_size', 'grid_size', defaults.grid_size)),
+        mesh_distance=float(_param('mesh_distance', 'mesh_distance', defaults.mesh_distance)),
+        control_station_position=parse_position(_param('control_station_position', 'control_station_position',
+                                                        list(defaults.control_station_position))),
+        depth_exit=int(_param('depth_exit', 'param_depth_exit', defaults.depth_exit)),
+        c_power=float(_param('c_power', 'param_c_power', defaults.c_power)),
+        retry_threshold=int(_param('retry_threshold', 'param_retry_threshold', defaults.retry_threshold)),
+        early_exit=int(_param('early_exit', 'param_early_exit', defaults.early_exit)),
+        num_directions=int(_param('num_directions', 'param_num_directions', defaults.num_directions)),
+        mesh_constraint=str(_param('mesh_constraint', None, defaults.mesh_constraint)),
+        station_distance=str(_param('station_distance', None, defaults.station_distance)),
+        algorithm=str(_param('algorithm', None, defaults.algorithm)),
+        max_cells=int(_param('max_cells', None, defaults.max_cells)),
+        camera_file=camera_file,
+        front_overlap=_param('front_overlap', None, defaults.front_overlap),
+        side_overlap=_param('side_overlap', None, defaults.side_overlap),
+    )
+    return PlannerConfig(**kwargs)
+
+
+def main():
+    rospy.init_node('pegasus_planner')
+    try:
+        config = read_config()
+    except (ValueError, TypeError, PlanningError) as exc:
+        rospy.logfatal('pegasus_planner: bad parameters: %s', exc)
+        raise SystemExit(1)
+    frame_id = rospy.get_param('~frame_id', 'pegasus_map')
+    tf_buffer = tf2_ros.Buffer()
+    listener = tf2_ros.TransformListener(tf_buffer)  # noqa: F841  (kept alive while the node spins)
+    PlannerNode(config, frame_id, tf_buffer)
+    rospy.loginfo('pegasus_planner: ready for %s (mesh %s, %.0f m), waiting for a polygon',
+                  ', '.join(config.agents), config.mesh_constraint, config.mesh_distance)
+    rospy.spin()

@@ -1,0 +1,144 @@
+"""Planner parameters (defaults: the thesis' three-drone simulation runs) and the choice of the cell size."""
+import dataclasses
+import math
+from typing import List, Optional, Tuple
+
+from .geometry import PlanningError
+
+MESH_CONSTRAINTS = ('connected', 'pairwise', 'original')
+STATION_DISTANCES = ('3d', 'ground')
+ALGORITHMS = ('lockstep', 'thesis')
+
+
+@dataclasses.dataclass
+class PlannerConfig:
+    """Everything the planner needs besides the polygon.
+
+    ``mesh_constraint``: ``connected`` (the agents and the station form a connected graph, multi-hop relays
+    allowed), ``pairwise`` (the thesis text: every pair of agents in range, one agent in range of the station)
+    or ``original`` (what the original code enforced with several agents: only "some agent strictly closer than
+    mesh_distance to the station"). ``station_distance``: ``3d`` (drone at agents_hover_height, station on the
+    ground) or ``ground``. ``algorithm``: ``lockstep`` (this port's planner) or ``thesis`` (the thesis'
+    iterative A*). ``camera_file`` with ``front_overlap``/``side_overlap`` (%): the cell size is the smaller
+    of the two viewpoint spacings at agents_hover_height (pegasus_fov's formula) instead of ``grid_size``.
+    ``beam_width`` and ``time_limit_s`` bound the lockstep planner's search (``beam_width`` 0: chosen from
+    the number of viewpoints).
+    """
+    agents: List[str] = dataclasses.field(default_factory=lambda: ['uav0', 'uav1', 'uav2'])
+    agents_hover_height: float = 30.0
+    grid_size: float = 10.0
+    mesh_distance: float = 40.0
+    control_station_position: Tuple[float, float] = (0.0, 0.0)
+    depth_exit: int = 16
+    c_power: float = 0.4
+    retry_threshold: int = 8
+    early_exit: int = 1024
+    num_directions: int = 9
+    mesh_constraint: str = 'connected'
+    station_distance: str = '3d'
+    algorithm: str = 'lockstep'
+    max_cells: int = 2000
+    camera_file: Optional[str] = None
+    front_overlap: Optional[float] = None
+    side_overlap: Optional[float] = None
+    beam_width: int = 0
+    time_limit_s: float = 8.0
+
+    def validated(self):
+        """A copy with normalised types; :class:`PlanningError` for a value that cannot work."""
+        cfg = dataclasses.replace(self)
+        agents = cfg.agents
+        if isinstance(agents, str):
+            agents = [a.strip() for a in agents.replace(',', ' ').split()]
+        cfg.agents = [str(a).strip() for a in agents]
+        if not cfg.agents or any(not a for a in cfg.agents):
+            raise PlanningError('agents must be a non-empty list of names')
+        if len(set(cfg.agents)) != len(cfg.agents):
+            raise PlanningError('agent names must be distinct: %s' % cfg.agents)
+
+        def number(name, positive=True, allow_zero=False):
+            value = getattr(cfg, name)
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise PlanningError('%s must be a number, got %r' % (name, value))
+            if not math.isfinite(value) or (positive and (value < 0 or (value == 0 and not allow_zero))):
+                raise PlanningError('%s must be a %s number, got %r'
+                                    % (name, 'non-negative' if allow_zero else 'positive', value))
+            setattr(cfg, name, value)
+
+        def integer(name, minimum):
+            value = getattr(cfg, name)
+            try:
+                if isinstance(value, bool) or float(value) != int(float(value)):
+                    raise ValueError
+                value = int(float(value))
+            except (TypeError, ValueError, OverflowError):
+                raise PlanningError('%s must be an integer, got %r' % (name, value))
+            if value < minimum:
+                raise PlanningError('%s must be at least %d, got %d' % (name, minimum, value))
+            setattr(cfg, name, value)
+
+        number('agents_hover_height', allow_zero=True)
+        number('grid_size')
+        number('mesh_distance')
+        number('c_power')
+        number('time_limit_s')
+        integer('depth_exit', 1)
+        integer('retry_threshold', 1)
+        integer('early_exit', 1)
+        integer('max_cells', 1)
+        integer('beam_width', 0)
+        integer('num_directions', 4)
+        if cfg.num_directions not in (4, 9):
+            raise PlanningError('num_directions must be 4 or 9, got %d' % cfg.num_directions)
+        try:
+            sx, sy = (float(v) for v in cfg.control_station_position)
+        except (TypeError, ValueError):
+            raise PlanningError('control_station_position must be [x, y], got %r' % (cfg.control_station_position,))
+        if not (math.isfinite(sx) and math.isfinite(sy)):
+            raise PlanningError('control_station_position must be finite, got %r' % ((sx, sy),))
+        cfg.control_station_position = (sx, sy)
+        for name, allowed in (('mesh_constraint', MESH_CONSTRAINTS), ('station_distance', STATION_DISTANCES),
+                              ('algorithm', ALGORITHMS)):
+            value = str(getattr(cfg, name)).strip().lower()
+            if value not in allowed:
+                raise PlanningError('%s must be one of %s, got %r' % (name, '|'.join(allowed), getattr(cfg, name)))
+            setattr(cfg, name, value)
+        for name in ('front_overlap', 'side_overlap'):
+            value = getattr(cfg, name)
+            if value is not None:
+                try:
+                    value = float(value)
+                except (TypeError, ValueError):
+                    raise PlanningError('%s must be a percentage, got %r' % (name, value))
+                if not (math.isfinite(value) and 0.0 <= value < 100.0):
+                    raise PlanningError('%s must be a percentage in [0, 100), got %r' % (name, value))
+                setattr(cfg, name, value)
+        if cfg.camera_file in ('',):
+            cfg.camera_file = None
+        return cfg
+
+
+def resolve_grid_size(config):
+    """(cell size in metres, note or None): ``grid_size``, or the camera's viewpoint spacing when a camera file
+    is given (the smaller of the along- and across-track spacings, so that both overlaps are met)."""
+    if not config.camera_file:
+        return float(config.grid_size), None
+    from pegasus_uav_ros.camera import CalibrationError, load_calibration, viewpoint_spacing
+    if not config.agents_hover_height > 0:
+        raise PlanningError('a camera-derived grid needs a positive agents_hover_height')
+    front = 0.0 if config.front_overlap is None else config.front_overlap
+    side = 0.0 if config.side_overlap is None else config.side_overlap
+    try:
+        calibration = load_calibration(config.camera_file)
+        along, across = viewpoint_spacing(calibration, config.agents_hover_height, front, side)
+    except (CalibrationError, ValueError) as exc:
+        raise PlanningError('cannot derive the grid size from the camera: %s' % exc)
+    size = min(along, across)
+    note = ('grid size %.2f m from camera %s at %.1f m with %.0f %% front / %.0f %% side overlap '
+            '(spacing %.2f m along, %.2f m across)' % (size, config.camera_file, config.agents_hover_height,
+                                                       front, side, along, across))
+    if config.front_overlap is None or config.side_overlap is None:
+        note += '; a missing overlap counts as 0 %'
+    return size, note

@@ -1,0 +1,252 @@
+"""The search problem shared by the planners: viewpoint cells, moves, and the mesh and motion constraints.
+
+Cells are the viewpoints of a :class:`~pegasus_ros.planning.geometry.Grid`, numbered 0..V-1. Move codes are the
+original's, as (di, dj) on the cell index (i along x, j along y): 0 (0,+1), 1 (0,-1), 2 (+1,0), 3 (-1,0),
+4 (+1,+1), 5 (+1,-1), 6 (-1,-1), 7 (-1,+1), 8 (0,0) = stay. Codes 0-3 are straight, 4-7 diagonal.
+
+Mesh rules (``mesh_constraint``), with d the mesh range:
+- ``connected``: the graph of agents and station is connected; an edge joins two agents at most d apart and
+  an agent and the station at most d apart (``station_distance`` 3d: drone at hover height, station on the
+  ground; ground: horizontal distance);
+- ``pairwise``: every two agents at most d apart and some agent at most d from the station;
+- ``original``: some agent strictly closer than d to the station (the original code with several agents).
+"""
+import itertools
+import math
+
+import numpy as np
+from scipy.spatial.distance import cdist
+
+from .geometry import segments_conflict
+
+MOVES = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, -1), (-1, 1), (0, 0))
+STAY = 8
+EPS = 1e-9
+
+
+def move_codes(num_directions, with_stay=True):
+    """Move codes allowed: all nine, or the four straight moves (plus stay when ``with_stay``)."""
+    if num_directions == 9:
+        return list(range(9))
+    return [0, 1, 2, 3] + ([STAY] if with_stay else [])
+
+
+class MeshRule(object):
+    """The mesh constraint on positions in metres (no grid needed): used by the checker and the planners."""
+
+    def __init__(self, config):
+        self.mode = config.mesh_constraint
+        self.range = float(config.mesh_distance)
+        self.height = float(config.agents_hover_height)
+        self.station = tuple(config.control_station_position)
+        self.ground = config.station_distance == 'ground'
+
+    def station_distance(self, x, y, z=None):
+        dx, dy = x - self.station[0], y - self.station[1]
+        if self.ground:
+            return math.hypot(dx, dy)
+        z = self.height if z is None else z
+        return math.sqrt(dx * dx + dy * dy + z * z)
+
+    def station_link(self, x, y, z=None):
+        d = self.station_distance(x, y, z)
+        if self.mode == 'original':
+            return d < self.range
+        return d <= self.range + EPS
+
+    def agent_link(self, a, b):
+        return math.dist(a[:2], b[:2]) <= self.range + EPS if len(a) < 3 or len(b) < 3 else \
+            math.dist(a[:3], b[:3]) <= self.range + EPS
+
+    def violation(self, points):
+        """None if the agent positions ((x, y) or (x, y, z)) satisfy the rule, else the reason."""
+        n = len(points)
+        station = [self.station_link(p[0], p[1], p[2] if len(p) > 2 else None) for p in points]
+        if self.mode == 'original':
+            return None if any(station) else 'no agent strictly within %.1f m of the station' % self.range
+        if self.mode == 'pairwise':
+            for a, b in itertools.combinations(range(n), 2):
+                if not self.agent_link(points[a], points[b]):
+                    return 'agents %d and %d are %.1f m apart (range %.1f m)' % (
+                        a, b, math.dist(points[a][:2], points[b][:2]), self.range)
+            return None if any(station) else 'no agent within %.1f m of the station' % self.range
+        reached = [s for s in station]
+        changed = True
+        while changed:
+            changed = False
+            for a in range(n):
+                if not reached[a] and any(reached[b] and self.agent_link(points[a], points[b]) for b in range(n)):
+                    reached[a] = changed = True
+        if all(reached):
+            return None
+        return 'agents %s are not connected to the station (range %.1f m)' % (
+            [a for a in range(n) if not reached[a]], self.range)
+
+
+class CoverageProblem(object):
+    """Viewpoint cells of a grid with the move table and the mesh links precomputed."""
+
+    def __init__(self, grid, config):
+        self.grid = grid
+        self.config = config
+        self.n_agents = len(config.agents)
+        self.cells = list(grid.viewpoint_cells)
+        self.V = len(self.cells)
+        self.xy = np.array(grid.viewpoints, dtype=float).reshape(-1, 2)
+        self.ij = np.array(self.cells, dtype=int).reshape(-1, 2)
+        self.rule = MeshRule(config)
+        index = grid.index_of
+        # neighbour[c][code]: the cell reached from c with a move code, or -1
+        self.neighbour = [[index.get((i + di, j + dj), -1) for di, dj in MOVES] for i, j in self.cells]
+        self.neighbour_array = np.array(self.neighbour, dtype=np.int64).reshape(-1, 9)
+        self.station_ok = np.array([self.rule.station_link(x, y) for x, y in self.xy], dtype=bool)
+        d = cdist(self.xy, self.xy) if self.V else np.zeros((0, 0))
+        self.link = d <= self.rule.range + EPS
+        np.fill_diagonal(self.link, False)
+
+    # -- the mesh rule on cell indices -------------------------------------------------------------------
+    def mesh_ok(self, positions):
+        mode = self.rule.mode
+        station_ok = self.station_ok
+        if mode == 'original':
+            return any(station_ok[p] for p in positions)
+        link = self.link
+        if mode == 'pairwise':
+            if not any(station_ok[p] for p in positions):
+                return False
+            n = len(positions)
+            for a in range(n):
+                for b in range(a + 1, n):
+                    if not link[positions[a], positions[b]]:
+                        return False
+            return True
+        reached = [p for p in positions if station_ok[p]]
+        if not reached:
+            return False
+        pending = [p for p in positions if not station_ok[p]]
+        while pending:
+            grown = [p for p in pending if any(link[p, q] for q in reached)]
+            if not grown:
+                return False
+            reached.extend(grown)
+            pending = [p for p in pending if p not in grown]
+        return True
+
+    # -- which viewpoints a plan can reach at all ----------------------------------------------------------
+    def reachable_cells(self):
+        """Boolean array: cells some configuration of the agents on distinct cells, obeying the mesh rule, can
+        occupy. A cell outside it can never be visited (an upper bound on what any plan covers)."""
+        n, V = self.n_agents, self.V
+        if V == 0:
+            return np.zeros(0, dtype=bool)
+        mode = self.rule.mode
+        if n > V:
+            return np.zeros(V, dtype=bool)
+        if mode == 'original':
+            if n == 1:
+                return self.station_ok.copy()
+            return np.ones(V, dtype=bool) if self.station_ok.any() else np.zeros(V, dtype=bool)
+        if mode == 'connected':
+            # hop count from the station over the link graph; a cell at hop h needs h agents in a chain, and the
+            # other agents can hover next to the chain (the cells on a shortest chain are distinct)
+            level = self.station_ok.copy()
+            reached = level.copy()
+            for _ in range(n - 1):
+                level = self.link[level].any(axis=0) & ~reached
+                reached |= level
+            return reached
+        # pairwise: a clique of n cells containing c with one station-linked cell
+        out = np.zeros(V, dtype=bool)
+        for c in range(V):
+            out[c] = self._pairwise_clique(c)
+        return out
+
+    def _pairwise_clique(self, c, budget=5000):
+        """Is there a clique of n cells (all pairs linked) containing c with a station-linked member?
+
+        Exact search with a budget of steps; past the budget the cell counts as reachable (the answer stays an
+        upper bound of what plans can reach)."""
+        n = self.n_agents
+        if n == 1:
+            return bool(self.station_ok[c])
+        steps = [0]
+
+        def extend(members, pool):
+            if len(members) == n:
+                return any(self.station_ok[m] for m in members)
+            steps[0] += 1
+            if steps[0] > budget:
+                return True
+            need_station = not any(self.station_ok[m] for m in members)
+            for k, q in enumerate(pool):
+                if len(members) == n - 1 and need_station and not self.station_ok[q]:
+                    continue
+                rest = [r for r in pool[k + 1:] if self.link[q, r]]
+                if len(members) + 1 + len(rest) < n:
+                    continue
+                if extend(members + [q], rest):
+                    return True
+            return False
+
+        return extend([c], np.nonzero(self.link[c])[0].tolist())
+
+
+def lockstep_positions(paths):
+    """Per lockstep index k, each agent's k-th pose (a finished path stays at its last pose)."""
+    agents = list(paths)
+    length = max((len(paths[a]) for a in agents), default=0)
+    return [[paths[a][min(k, len(paths[a]) - 1)] for a in agents] for k in range(length)]
+
+
+def check_plan(paths, config, grid_size=None, viewpoints=None):
+    """Every constraint at every lockstep index of ``paths`` (agent -> list of (x, y[, z, yaw])).
+
+    Index k puts every agent at its k-th pose; an agent whose path has ended stays at its last pose. Checked:
+    no two agents on one point, the mesh rule of ``config``, no swaps and no crossing of two agents' moves
+    between consecutive indices, at least one agent moving at each index, and with ``grid_size`` that every
+    step is one allowed grid move (with ``viewpoints`` also that every pose is a viewpoint). Returns the list of
+    violations found (empty: the plan is valid).
+    """
+    rule = MeshRule(config)
+    agents = list(paths)
+    problems = []
+    if any(len(paths[a]) == 0 for a in agents):
+        return ['agent %s has an empty path' % a for a in agents if len(paths[a]) == 0]
+    frames = lockstep_positions(paths)
+    points_of = [[(float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else rule.height) for p in frame]
+                 for frame in frames]
+    vp = None
+    if viewpoints is not None:
+        vp = np.asarray(viewpoints, dtype=float).reshape(-1, 2)
+    for k, points in enumerate(points_of):
+        for a, b in itertools.combinations(range(len(agents)), 2):
+            if math.dist(points[a][:2], points[b][:2]) <= EPS:
+                problems.append('index %d: %s and %s on the same point %s' % (k, agents[a], agents[b], points[a][:2]))
+        reason = rule.violation(points)
+        if reason:
+            problems.append('index %d: mesh (%s): %s' % (k, rule.mode, reason))
+        if vp is not None and len(vp):
+            for a, p in enumerate(points):
+                if np.min(np.hypot(vp[:, 0] - p[0], vp[:, 1] - p[1])) > 1e-6:
+                    problems.append('index %d: %s at %s is not a viewpoint' % (k, agents[a], p[:2]))
+        if k == 0:
+            continue
+        prev = points_of[k - 1]
+        active = [a for a in range(len(agents)) if len(paths[agents[a]]) > k]
+        if active and all(math.dist(prev[a][:2], points[a][:2]) <= EPS for a in active):
+            problems.append('index %d: no agent moves' % k)
+        for a in range(len(agents)):
+            step = (points[a][0] - prev[a][0], points[a][1] - prev[a][1])
+            if grid_size is not None:
+                limit = grid_size + 1e-6
+                if abs(step[0]) > limit or abs(step[1]) > limit:
+                    problems.append('index %d: %s jumps %.1f, %.1f m' % (k, agents[a], step[0], step[1]))
+                elif config.num_directions == 4 and abs(step[0]) > 1e-6 and abs(step[1]) > 1e-6:
+                    problems.append('index %d: %s moves diagonally with num_directions 4' % (k, agents[a]))
+        for a, b in itertools.combinations(range(len(agents)), 2):
+            pa, qa, pb, qb = prev[a][:2], points[a][:2], prev[b][:2], points[b][:2]
+            if math.dist(qa, pb) <= EPS and math.dist(qb, pa) <= EPS and math.dist(pa, qa) > EPS:
+                problems.append('index %d: %s and %s swap' % (k, agents[a], agents[b]))
+            elif segments_conflict(pa, qa, pb, qb):
+                problems.append('index %d: moves of %s and %s cross' % (k, agents[a], agents[b]))
+    return problems

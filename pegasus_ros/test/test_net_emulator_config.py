@@ -1,0 +1,50 @@
+"""The emulator's configuration without starting ns-3: range, validation, the missing-ns3 message."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pegasus_ros.network.emulator import (INSTALL_HINT, EmulatorError, MeshConfig, direct_range,
+                                          log_distance_range)
+from pegasus_ros.network.proxy_table import default_proxy_table
+
+
+def config(**kwargs):
+    return MeshConfig(table=default_proxy_table(['uav0', 'uav1']), **kwargs)
+
+
+def test_default_direct_range_relays_a_drone_at_70_m():
+    span = direct_range(config())
+    assert 50.0 < span < 53.0          # the issue's "about 50 m"
+    assert 2 * 35.0 > span and 35.0 < span  # 70 m out: only through a drone half-way
+
+
+def test_range_follows_the_log_distance_law():
+    # 10 dB more power at exponent 3 multiplies the range by 10 ** (1 / 3)
+    assert log_distance_range(26.0) / log_distance_range(16.0) == pytest.approx(10 ** (1 / 3.0))
+    assert direct_range(config(loss_attributes={'Exponent': 2.0})) > 200.0
+    assert direct_range(config(loss_model='ns3::FriisPropagationLossModel')) is None
+
+
+@pytest.mark.parametrize('kwargs, reason', [
+    (dict(stack='wds'), 'stack'),
+    (dict(wifi_standard='80211z'), 'wifi_standard'),
+    (dict(trace_period=0.0), 'trace_period'),
+    (dict(tx_power_dbm=float('nan')), 'tx_power_dbm'),
+    (dict(olsr_intervals={'HelloInterval': -1}), 'HelloInterval'),
+    (dict(station_position=(0.0, float('inf'), 0.0)), 'position'),
+])
+def test_bad_settings_are_refused(kwargs, reason):
+    with pytest.raises(EmulatorError, match=reason):
+        config(**kwargs).validate()
+
+
+def test_without_ns3_the_error_says_how_to_install_it():
+    code = ('import sys; sys.modules["ns"] = None; sys.modules["ns3"] = None\n'
+            'from pegasus_ros.network.emulator import load_ns3, Ns3Missing\n'
+            'try:\n    load_ns3()\nexcept Ns3Missing as exc:\n    print(exc)\n    sys.exit(3)\n')
+    proc = subprocess.run([sys.executable, '-c', code], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          timeout=60, env=dict(os.environ))
+    assert proc.returncode == 3, proc.stdout
+    assert 'pip install ns3' in proc.stdout.decode() and INSTALL_HINT[:40] in proc.stdout.decode()

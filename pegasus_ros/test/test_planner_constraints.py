@@ -1,0 +1,114 @@
+"""Mesh rules, reachability and the plan checker on hand-made states (no roscore)."""
+import itertools
+import random
+
+import numpy as np
+import pytest
+
+from pegasus_ros.planning import CoverageProblem, MeshRule, PlannerConfig, check_plan, generate_viewpoints
+
+
+def config(**kw):
+    return PlannerConfig(**kw).validated()
+
+
+def test_station_link_3d_ground_and_original_strictness():
+    # 3d: sqrt(25^2 + 5^2 + 30^2) = 39.4 <= 40; (25, 15): 43.3 > 40
+    rule = MeshRule(config(mesh_distance=40))
+    assert rule.station_link(25, 5) and not rule.station_link(25, 15)
+    ground = MeshRule(config(mesh_distance=40, station_distance='ground'))
+    assert ground.station_link(25, 15) and ground.station_link(35, 15) and not ground.station_link(35, 25)
+    # a drone exactly at the range: in range for the thesis rules, out for the original's strict test
+    exact = dict(mesh_distance=50, station_distance='ground', agents_hover_height=30)
+    assert MeshRule(config(**exact)).station_link(30, 40)
+    assert not MeshRule(config(mesh_constraint='original', **exact)).station_link(30, 40)
+
+
+def test_connected_allows_relays_that_pairwise_refuses():
+    chain = [(5, 5), (35, 5), (65, 5)]  # 30 m hops, 60 m end to end
+    connected = MeshRule(config(mesh_distance=40))
+    pairwise = MeshRule(config(mesh_distance=40, mesh_constraint='pairwise'))
+    original = MeshRule(config(mesh_distance=40, mesh_constraint='original'))
+    assert connected.violation(chain) is None
+    assert 'apart' in pairwise.violation(chain)
+    assert original.violation(chain) is None
+    broken = [(5, 5), (35, 5), (85, 5)]
+    assert 'not connected' in connected.violation(broken)
+    assert original.violation(broken) is None  # the original checks only the station
+    far = [(45, 45), (55, 45), (65, 45)]
+    for rule in (connected, pairwise, original):
+        assert rule.violation(far) is not None
+
+
+@pytest.mark.parametrize('mode', ['connected', 'pairwise', 'original'])
+def test_cell_mesh_check_matches_the_metric_rule(mode):
+    cfg = config(mesh_distance=40, mesh_constraint=mode)
+    grid = generate_viewpoints([(0, 0), (70, 0), (70, 70), (0, 70)], 10)
+    problem = CoverageProblem(grid, cfg)
+    rule = MeshRule(cfg)
+    rng = random.Random(1)
+    outcomes = set()
+    for _ in range(400):
+        cells = tuple(rng.sample(range(problem.V), 3))
+        expected = rule.violation([problem.xy[c] for c in cells]) is None
+        assert problem.mesh_ok(cells) == expected
+        outcomes.add(expected)
+    assert outcomes == {True, False}
+
+
+@pytest.mark.parametrize('mode', ['connected', 'pairwise'])
+def test_reachable_cells_match_an_exhaustive_search(mode):
+    cfg = config(mesh_distance=25, agents_hover_height=15, mesh_constraint=mode)
+    grid = generate_viewpoints([(0, 0), (60, 0), (60, 50), (0, 50)], 10)
+    problem = CoverageProblem(grid, cfg)
+    truth = np.zeros(problem.V, dtype=bool)
+    for cells in itertools.combinations(range(problem.V), 3):
+        if problem.mesh_ok(cells):
+            truth[list(cells)] = True
+    reach = problem.reachable_cells()
+    assert truth.any() and not truth.all()
+    assert np.array_equal(reach, truth)
+
+
+def test_hundred_metre_square_with_mesh_40_has_77_cells_a_chain_can_reach():
+    grid = generate_viewpoints([(0, 0), (100, 0), (100, 100), (0, 100)], 10)
+    reach = CoverageProblem(grid, config(mesh_distance=40)).reachable_cells()
+    assert reach.sum() == 77
+    assert not reach[grid.index_of[(9, 9)]] and reach[grid.index_of[(9, 2)]]
+
+
+PATHS_OK = {'a': [(5, 5), (15, 5), (25, 5)], 'b': [(5, 15), (15, 15), (25, 15)]}
+
+
+def test_checker_accepts_a_valid_plan():
+    assert check_plan(PATHS_OK, config(agents=['a', 'b'], mesh_distance=40), grid_size=10) == []
+
+
+@pytest.mark.parametrize('paths, expected', [
+    ({'a': [(5, 5), (15, 5)], 'b': [(25, 5), (15, 5)]}, 'same point'),
+    ({'a': [(5, 5), (15, 5)], 'b': [(15, 5), (5, 5)]}, 'swap'),
+    ({'a': [(5, 5), (15, 15)], 'b': [(15, 5), (5, 15)]}, 'cross'),
+    ({'a': [(5, 5), (5, 5)], 'b': [(15, 5), (15, 5)]}, 'no agent moves'),
+    ({'a': [(5, 5), (25, 5)], 'b': [(15, 15), (15, 25)]}, 'jumps'),
+    ({'a': [(5, 5), (5, 15)], 'b': [(15, 5), (25, 5), (35, 5), (45, 5)]}, 'mesh'),
+])
+def test_checker_finds_each_violation(paths, expected):
+    problems = check_plan(paths, config(agents=['a', 'b'], mesh_distance=40), grid_size=10)
+    assert any(expected in p for p in problems), problems
+
+
+def test_checker_keeps_a_finished_agent_at_its_last_pose():
+    # b's path ends at (15, 5); a arrives there at index 2
+    paths = {'a': [(5, 15), (5, 5), (15, 5)], 'b': [(25, 5), (15, 5)]}
+    problems = check_plan(paths, config(agents=['a', 'b'], mesh_distance=40), grid_size=10)
+    assert any('index 2' in p and 'same point' in p for p in problems), problems
+    follow = {'a': [(5, 5), (15, 5), (25, 5)], 'b': [(15, 5), (25, 5), (35, 5)]}
+    assert check_plan(follow, config(agents=['a', 'b'], mesh_distance=40), grid_size=10) == []
+
+
+def test_checker_knows_four_directions_and_viewpoints():
+    paths = {'a': [(5, 5), (15, 15)]}
+    cfg = config(agents=['a'], num_directions=4, mesh_distance=60)
+    assert any('diagonal' in p for p in check_plan(paths, cfg, grid_size=10))
+    assert any('not a viewpoint' in p for p in check_plan({'a': [(5, 5), (6, 5)]}, cfg,
+                                                          viewpoints=[(5, 5), (15, 5)]))

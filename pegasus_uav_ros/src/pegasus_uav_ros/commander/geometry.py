@@ -1,0 +1,41 @@
+"""Pose checks of the commander (thesis Algorithm 2, "is at position"), on ``geometry_msgs/Pose`` values."""
+import math
+
+
+def yaw_of(orientation):
+    """Yaw (rad, ENU, about z) of a quaternion with fields x, y, z, w."""
+    q = orientation
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def angle_between(a, b):
+    """The absolute difference of two angles (rad) on the circle, in [0, pi].
+
+    The original normalised with ``yaw % 2 * np.pi`` (that is ``(yaw % 2) * pi``), so 359 deg and 1 deg
+    counted as far apart; here the difference is wrapped.
+    """
+    return abs(math.atan2(math.sin(a - b), math.cos(a - b)))
+
+
+def distance(p, q):
+    """Euclidean distance of two points with fields x, y, z."""
+    return math.sqrt((p.x - q.x) ** 2 + (p.y - q.y) ** 2 + (p.z - q.z) ** 2)
+
+
+def pose_reached(goal, actual, tolerance_m, tolerance_deg):
+    """True when ``actual`` is strictly within ``tolerance_m`` and ``tolerance_deg`` of yaw of ``goal``."""
+    if distance(goal.position, actual.position) >= tolerance_m:
+        return False
+    return math.degrees(angle_between(yaw_of(goal.orientation), yaw_of(actual.orientation))) < tolerance_deg
+
+
+def pose_problem(pose):
+    """Why ``pose`` (``geometry_msgs/Pose``) cannot be flown to, or ``None`` when it can."""
+    p, q = pose.position, pose.orientation
+    values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        return 'pose has a non-finite value (position %r, orientation %r)' % (values[:3], values[3:])
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    if abs(norm - 1.0) > 0.05:
+        return 'orientation is not a unit quaternion (norm %.3f)' % norm
+    return None

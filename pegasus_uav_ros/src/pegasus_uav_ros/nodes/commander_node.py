@@ -1,0 +1,244 @@
+"""pegasus_commander: the drone's end of the motion-control layer (thesis section 3.3.3.2).
+
+A UDP server for the GCS's pegasus_controller (wire protocol of :mod:`pegasus_uav_ros.protocol`) that flies the
+drone in OFFBOARD through mavros. It executes SET_OFFBOARD, SET_ARM, SET_RETURN_TO_HOME and GOTO(pose) one at a
+time (a newer id replaces the running command, a repeated id is not executed again, an older id is ignored),
+streams the current goal setpoint at ``~setpoint_rate`` whenever it controls the drone (``~offboard_prestream``
+setpoints before asking for OFFBOARD), confirms mode and arming on ``mavros/state`` and retries them every
+``~request_retry`` s. It answers every HEARTBEAT, to the datagram's source address, with the last command id, its
+completion, and the mavros state, local pose, GPS fix and battery state. Without a HEARTBEAT for
+``~heartbeat_timeout`` s it drops the command and switches to AUTO.RTL (PX4 does not notice a lost Pegasus GCS).
+The behaviour is :class:`pegasus_uav_ros.commander.Commander`; this module is its ROS and UDP I/O.
+
+Malformed or corrupt datagrams, unknown commands, stale ids and unusable GOTO poses are logged (throttled) and
+ignored; the commander keeps answering heartbeats.
+
+:ROS Parameters:
+    ``~mavros_namespace`` (str, ``mavros``): namespace of mavros' topics and services (relative by default; the
+    original used ``/mavros`` or ``/uavN/mavros``).
+    ``~udp_port`` (int, 8444): UDP port of the server (the original's simulation used 4444 + i); 0 picks a free
+    port, reported in ``~bound_udp_port``.
+    ``~bind_address`` (str, ``0.0.0.0``): address the server binds to.
+    ``~map_transform`` (str, ``map``): frame id of the drone's local map (mavros' local frame), stamped on the
+    setpoints.
+    ``~base_link_transform`` (str, ``base_link``): the drone's body frame (kept from the original; the reply's
+    ``base_link_transform`` field stays empty, as in the original).
+    ``~heartbeat_timeout`` (float, s, 15): HEARTBEAT watchdog.
+    ``~goto_tolerance_m`` (float, 0.5), ``~goto_tolerance_deg`` (float, 0.5): GOTO completion (yaw compared on the
+    circle).
+    ``~setpoint_rate`` (float, Hz, 20), ``~offboard_prestream`` (int, 100): setpoint stream, and setpoints
+    streamed before OFFBOARD is requested.
+    ``~request_retry`` (float, s, 5): period of mode and arming retries.
+    ``~pose_timeout`` (float, s, 1): a local pose older than this does not complete a GOTO.
+    ``~framing`` (str, ``md5``): datagram framing (:func:`pegasus_uav_ros.protocol.make_framing`).
+    ``~bound_udp_port`` (int, set by the node): the port actually bound.
+:ROS Publishers:
+    ``<mavros_namespace>/setpoint_position/local`` (geometry_msgs/PoseStamped): the goal setpoint.
+:ROS Subscribers:
+    ``<mavros_namespace>/state`` (mavros_msgs/State), ``<mavros_namespace>/local_position/pose``
+    (geometry_msgs/PoseStamped), ``<mavros_namespace>/global_position/global`` (sensor_msgs/NavSatFix),
+    ``<mavros_namespace>/battery`` (sensor_msgs/BatteryState).
+:ROS Services:
+    none offered; calls ``<mavros_namespace>/set_mode`` (mavros_msgs/SetMode) and
+    ``<mavros_namespace>/cmd/arming`` (mavros_msgs/CommandBool).
+"""
+import socket
+import sys
+import threading
+
+import rospy
+from geometry_msgs.msg import PoseStamped
+from mavros_msgs.msg import State
+from mavros_msgs.srv import CommandBool, SetMode
+from sensor_msgs.msg import BatteryState, NavSatFix
+
+from pegasus_uav_ros.commander import Commander, CommanderConfig
+from pegasus_uav_ros.protocol import make_framing
+from pegasus_uav_ros.protocol.messages import Codec
+
+RECEIVE_BUFFER = 65535  # read whole datagrams, so that oversized ones are reported rather than truncated
+SERVICE_WAIT = 2.0      # s to wait for a mavros service before a call
+LOG_PERIOD = 5.0        # s between two identical warnings of the I/O layer
+
+
+def mavros_name(namespace, relative):
+    namespace = namespace.rstrip('/')
+    return '%s/%s' % (namespace, relative) if namespace else relative
+
+
+class MavrosPort(object):
+    """The commander's mavros port: setpoints published at once, service calls made by a worker thread.
+
+    Calls never block the setpoint stream: the latest request of each kind waits for the worker, which logs what
+    mavros answered (success is read on ``state`` by the commander, which retries).
+    """
+
+    def __init__(self, namespace, frame_id):
+        self.frame_id = frame_id
+        self.setpoint_pub = rospy.Publisher(mavros_name(namespace, 'setpoint_position/local'), PoseStamped,
+                                            queue_size=10)
+        self._services = {
+            'mode': (mavros_name(namespace, 'set_mode'), SetMode),
+            'arming': (mavros_name(namespace, 'cmd/arming'), CommandBool),
+        }
+        self._proxies = {}
+        self._pending = {}
+        self._wake = threading.Condition()
+        self._thread = threading.Thread(target=self._work, name='mavros_calls', daemon=True)
+        self._thread.start()
+
+    def publish_setpoint(self, pose):
+        msg = PoseStamped()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = self.frame_id
+        msg.pose = pose
+        self.setpoint_pub.publish(msg)
+
+    def request_mode(self, mode):
+        self._submit('mode', mode)
+
+    def request_arming(self, value):
+        self._submit('arming', bool(value))
+
+    def _submit(self, kind, value):
+        with self._wake:
+            self._pending[kind] = value
+            self._wake.notify()
+
+    def wake(self):
+        with self._wake:
+            self._wake.notify_all()
+
+    def _work(self):
+        while not rospy.is_shutdown():
+            with self._wake:
+                while not self._pending and not rospy.is_shutdown():
+                    self._wake.wait(0.5)
+                if rospy.is_shutdown():
+                    return
+                kind, value = self._pending.popitem()
+            self._call(kind, value)
+
+    def _call(self, kind, value):
+        name, service_class = self._services[kind]
+        try:
+            rospy.wait_for_service(name, SERVICE_WAIT)
+            proxy = self._proxies.get(kind)
+            if proxy is None:
+                proxy = self._proxies[kind] = rospy.ServiceProxy(name, service_class)
+            if kind == 'mode':
+                response = proxy(base_mode=0, custom_mode=value)
+                rospy.loginfo('%s %s: mode_sent %s', name, value, response.mode_sent)
+            else:
+                response = proxy(value=value)
+                rospy.loginfo('%s %s: success %s, result %d', name, value, response.success, response.result)
+        except (rospy.ROSException, rospy.ServiceException) as exc:
+            self._proxies.pop(kind, None)
+            rospy.logwarn_throttle(LOG_PERIOD, 'call of %s (%s) failed: %s; the commander will retry'
+                                   % (name, value, exc))
+
+
+class CommanderNode(object):
+    """Wires a :class:`Commander` to mavros topics, a UDP socket and a setpoint-rate timer."""
+
+    def __init__(self, mavros_namespace, udp_port, bind_address, map_frame, config, framing='md5'):
+        self.lock = threading.Lock()
+        self.closing = threading.Event()
+        self.port = MavrosPort(mavros_namespace, map_frame)
+        self.commander = Commander(self.port, config, log=self._log, codec=Codec(make_framing(framing)))
+        self.socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.socket.bind((bind_address, int(udp_port)))
+        self.socket.settimeout(0.5)
+        self.bound_port = self.socket.getsockname()[1]
+        feed = [('state', State, self.commander.on_state),
+                ('local_position/pose', PoseStamped, self.commander.on_local_pose),
+                ('global_position/global', NavSatFix, self.commander.on_gps),
+                ('battery', BatteryState, self.commander.on_battery)]
+        self.subscribers = [rospy.Subscriber(mavros_name(mavros_namespace, topic), msg_class, self._feeder(handler),
+                                             queue_size=5) for topic, msg_class, handler in feed]
+        self.timer = rospy.Timer(rospy.Duration(1.0 / config.setpoint_rate_hz), self._tick)
+        self.server = threading.Thread(target=self._serve, name='udp_server', daemon=True)
+        self.server.start()
+        rospy.loginfo('pegasus_commander: UDP on %s:%d, mavros state on %s, heartbeat timeout %.1f s',
+                      bind_address, self.bound_port, rospy.resolve_name(mavros_name(mavros_namespace, 'state')),
+                      config.heartbeat_timeout_s)
+
+    @staticmethod
+    def _log(level, message):
+        {'debug': rospy.logdebug, 'info': rospy.loginfo, 'warn': rospy.logwarn,
+         'error': rospy.logerr}.get(level, rospy.loginfo)(message)
+
+    def _feeder(self, handler):
+        def feed(msg):
+            with self.lock:
+                handler(msg, rospy.get_time())
+        return feed
+
+    def _tick(self, event):
+        try:
+            with self.lock:
+                self.commander.tick(rospy.get_time())
+        except Exception as exc:  # a bug must not stop the setpoint stream for good
+            rospy.logerr_throttle(LOG_PERIOD, 'commander tick failed: %r' % exc)
+
+    def _serve(self):
+        while not rospy.is_shutdown() and not self.closing.is_set():
+            try:
+                datagram, source = self.socket.recvfrom(RECEIVE_BUFFER)
+            except socket.timeout:
+                continue
+            except OSError as exc:
+                if rospy.is_shutdown() or self.closing.is_set():
+                    return
+                rospy.logwarn_throttle(LOG_PERIOD, 'UDP receive failed: %s' % exc)
+                rospy.sleep(0.1)
+                continue
+            try:
+                with self.lock:
+                    reply = self.commander.handle_datagram(datagram, rospy.get_time())
+            except Exception as exc:  # keep serving heartbeats whatever one datagram does
+                rospy.logerr_throttle(LOG_PERIOD, 'datagram from %s:%d not handled: %r' % (source[0], source[1],
+                                                                                          exc))
+                continue
+            if reply is None:
+                continue
+            try:
+                self.socket.sendto(reply, source)
+            except OSError as exc:
+                rospy.logwarn_throttle(LOG_PERIOD, 'heartbeat reply to %s:%d failed: %s' % (source[0], source[1],
+                                                                                          exc))
+
+    def shutdown(self):
+        self.closing.set()
+        self.timer.shutdown()
+        self.port.wake()
+        self.socket.close()
+
+
+def main():
+    rospy.init_node('pegasus_commander')
+    try:
+        config = CommanderConfig(
+            setpoint_rate_hz=rospy.get_param('~setpoint_rate', 20.0),
+            prestream_setpoints=rospy.get_param('~offboard_prestream', 100),
+            request_retry_s=rospy.get_param('~request_retry', 5.0),
+            goto_tolerance_m=rospy.get_param('~goto_tolerance_m', 0.5),
+            goto_tolerance_deg=rospy.get_param('~goto_tolerance_deg', 0.5),
+            heartbeat_timeout_s=rospy.get_param('~heartbeat_timeout', 15.0),
+            pose_timeout_s=rospy.get_param('~pose_timeout', 1.0))
+        mavros_namespace = str(rospy.get_param('~mavros_namespace', 'mavros'))
+        udp_port = int(rospy.get_param('~udp_port', 8444))
+        bind_address = str(rospy.get_param('~bind_address', '0.0.0.0'))
+        map_frame = str(rospy.get_param('~map_transform', 'map'))
+        rospy.get_param('~base_link_transform', 'base_link')  # accepted for the original's launch files
+        framing = str(rospy.get_param('~framing', 'md5'))
+        node = CommanderNode(mavros_namespace, udp_port, bind_address, map_frame, config, framing)
+    except (TypeError, ValueError, OverflowError) as exc:
+        rospy.logfatal('pegasus_commander: bad parameter: %s', exc)
+        sys.exit(1)
+    except OSError as exc:
+        rospy.logfatal('pegasus_commander: cannot open the UDP server: %s', exc)
+        sys.exit(1)
+    rospy.set_param('~bound_udp_port', node.bound_port)
+    rospy.on_shutdown(node.shutdown)
+    rospy.spin()
