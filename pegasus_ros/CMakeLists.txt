@@ -11,6 +11,7 @@ catkin_package()
 catkin_install_python(PROGRAMS
   scripts/pegasus_plan.py
   scripts/pegasus_planner.py
+  scripts/pegasus_mission.py
   scripts/pegasus_controller.py
   scripts/pegasus_image_subscriber.py
   scripts/pegasus_net_sim.py

@@ -1,18 +1,37 @@
 #!/usr/bin/env bash
-# The main job: the headless simulated mission. Called by './pegasus mission' inside the workspace
-# environment. The mission stack (planner, simulated drones, controller, images, map) lands issue by
-# issue; until the flight layers exist this runs what there is and says so.
+# The main job: the headless simulated mission. Called by './pegasus mission [roslaunch args]' inside the
+# workspace environment: three simulated drones (PX4 + camera stand-ins) with their commanders and image
+# servers, the GCS (planner, controller, image clients) and pegasus_mission playing the operator, all on a
+# master of its own; the launch ends when the mission is over. Outputs (report, images, logs) in output/mission.
 set -eo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 OUT=${PEGASUS_OUTPUT:-$ROOT/output/mission}
 mkdir -p "$OUT"
+rm -f "$OUT/mission_report.json"
 
 # A master of its own on a free port, so the mission never joins (or collides with) another roscore.
 PORT=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export ROS_MASTER_URI=http://127.0.0.1:$PORT
+export ROS_LOG_DIR=$OUT/logs
 
-echo "[pegasus mission] not yet a flight: the simulation and mission layers have not landed."
-echo "[pegasus mission] running what exists: pegasus_fov for the simulated camera at 30 m."
-roslaunch -p "$PORT" pegasus_uav_ros fov.launch camera_file:="$ROOT/calibration/sim_camera.yaml" height:=30 \
-  2>&1 | tee "$OUT/fov.log"
-echo "[pegasus mission] outputs in $OUT"
+echo "[pegasus mission] 3 simulated drones over pegasus_ros/config/sample_region.yaml; outputs in $OUT"
+status=0
+roslaunch -p "$PORT" "$ROOT/launch/mission_sim.launch" output_dir:="$OUT" "$@" || status=$?
+if [ -f "$OUT/mission_report.json" ]; then
+  python3 - "$OUT/mission_report.json" <<'PY'
+import json, sys
+report = json.load(open(sys.argv[1]))
+print('[pegasus mission] result: %s: %s' % (report.get('result'), report.get('reason')))
+for name, agent in (report.get('agents') or {}).items():
+    print('[pegasus mission]   %s: %s, %s/%s poses, %s images, unvisited %s' % (
+        name, agent.get('status'), agent.get('visited'), agent.get('path_length'), agent.get('images'),
+        agent.get('unvisited_viewpoints')))
+print('[pegasus mission] %d images in %s' % (len(report.get('images', [])), report.get('image_dir')))
+sys.exit(0 if report.get('result') == 'completed' else 1)
+PY
+  status=$?
+else
+  echo "[pegasus mission] no mission report was written: see $OUT/logs" >&2
+  status=1
+fi
+exit $status

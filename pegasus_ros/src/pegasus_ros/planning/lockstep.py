@@ -87,6 +87,7 @@ class LockstepPlanner(object):
         self.work = {'expansions': 0, 'beam_runs': 0}
         self.hops = self._hop_levels()
         self._combo_cache = {}
+        self.children_factor = 2.0
         self._finish_code = np.array([FINISH])
         self._option_codes, self._option_targets = [], []
         for c in range(self.V):
@@ -332,7 +333,7 @@ class LockstepPlanner(object):
         d_after = np.where(finishing, FAR, d_after)
         first = state.poses + poses_added + (state.left - new_count)
         order = np.lexsort((d_after.sum(axis=1), d_after.min(axis=1), first))
-        keep = order[:max(8, 2 * width)]
+        keep = order[:max(8, int(self.children_factor * width))]
         targets, finishing, new_count, poses_added = targets[keep], finishing[keep], new_count[keep], poses_added[keep]
         K = len(keep)
         child_u = np.repeat(U[None, :], K, axis=0)

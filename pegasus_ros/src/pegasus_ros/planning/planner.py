@@ -146,6 +146,8 @@ def plan_coverage(polygon, config=None):
         states = planner.plan(start)
         cell_paths = sequential_to_paths(states, n)
         work = {'expansions': planner.expansions, 'iterations': planner.iterations}
+        if planner.stopped_on_time:
+            notes.append('thesis search stopped after %.0f s (4 x time_limit_s)' % planner.time_limit)
     else:
         from .lockstep import LockstepPlanner
         planner = LockstepPlanner(problem, config)

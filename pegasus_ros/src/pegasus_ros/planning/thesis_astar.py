@@ -17,10 +17,12 @@ at the goal, or after ``early_exit`` expansions without a better h (returning th
 search stops when every cell is visited or after ``retry_threshold`` iterations in a row that did not improve
 h; the partial paths are concatenated and trailing states that visit nothing new are pruned. Retries after a
 non-improving iteration use the reversed move order, then seeded shuffles of it (the original built these
-orders and never used them).
+orders and never used them). As a safety stop for huge grids (not part of the thesis), the iterations end after
+4 x ``time_limit_s``.
 """
 import heapq
 import random
+import time
 
 import numpy as np
 from scipy.spatial.distance import cdist
@@ -78,6 +80,8 @@ class ThesisPlanner(object):
         self.mesh_cache = {}
         self.expansions = 0
         self.iterations = 0
+        self.time_limit = 4.0 * float(config.time_limit_s)
+        self.stopped_on_time = False
 
     # -- constraint checks -------------------------------------------------------------------------------
     def _mesh_ok(self, positions):
@@ -118,7 +122,7 @@ class ThesisPlanner(object):
                 else:
                     d2 = 0.0
                 value = (d1 ** 0.5, int(unvisited[k]), d2 ** 0.5)
-            if len(self._nearest_cache) > 500000:
+            if len(self._nearest_cache) > 200000:
                 self._nearest_cache.clear()
             self._nearest_cache[key] = value
         return value
@@ -143,7 +147,7 @@ class ThesisPlanner(object):
             raw = bits.to_bytes((self.V + 7) // 8 or 1, 'little')
             arr = np.unpackbits(np.frombuffer(raw, dtype=np.uint8), bitorder='little')[:self.V]
             cached = np.nonzero(arr)[0]
-            if len(self._unvisited_cache) > 50000:
+            if len(self._unvisited_cache) > 2000:  # each entry is up to V indices: keep memory bounded
                 self._unvisited_cache.clear()
             self._unvisited_cache[visited] = cached
         return cached
@@ -176,7 +180,11 @@ class ThesisPlanner(object):
         order = list(self.codes)
         rng = random.Random(0)
         d, c_power = self.config.depth_exit, self.config.c_power
+        started = time.monotonic()
         while root.h_free > 0 and stale < self.config.retry_threshold:
+            if time.monotonic() - started > self.time_limit:
+                self.stopped_on_time = True  # a safety stop for huge grids, not part of the thesis' algorithm
+                break
             fraction = (self.V - root.h_free) / float(self.V)
             depth = int(round(d * fraction ** c_power)) if fraction > 0 else 0
             depth = max(2, min(d, depth))

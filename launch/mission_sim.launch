@@ -1,0 +1,52 @@
+<launch>
+  <!-- The headless simulated mission (./pegasus mission): `count` simulated drones with their commanders and
+       image servers, the GCS (planner, controller, image clients) and pegasus_mission, which plays the
+       operator (origin, polygon, start_mission) and ends the launch when the mission is over. -->
+  <arg name="count" default="3"/>
+  <arg name="region_file" default="$(find pegasus_ros)/config/sample_region.yaml"/>
+  <arg name="output_dir" default="$(optenv ROS_HOME ~/.ros)/pegasus_mission"/>
+  <arg name="image_dir" default="$(arg output_dir)/images"/>
+  <arg name="origin_latitude" default="14.081104"/>
+  <arg name="origin_longitude" default="100.612743"/>
+  <arg name="origin_altitude" default="7.0"/>
+  <!-- the thesis' simulation: 30 m hover height, 5 m calibration square, mesh range 40 m, strafe -->
+  <arg name="agents_hover_height" default="30"/>
+  <arg name="calibration_size" default="5"/>
+  <arg name="mesh_distance" default="40"/>
+  <arg name="movement" default="strafe"/>
+  <arg name="mission_timeout" default="900"/>
+  <arg name="output" default="log"/>
+
+  <!-- uav0, uav1, ... and the controller's agents [[uavN, [127.0.0.1, 8444+N], 5444+N], ...] -->
+  <arg name="_agents" value="$(eval '[' + ', '.join(['uav%d' % i for i in [0, 1, 2, 3, 4, 5, 6, 7][:int(count)]]) + ']')"/>
+  <arg name="_links" value="$(eval '[' + ', '.join(['[uav%d, [127.0.0.1, %d], %d]' % (i, 8444 + i, 5444 + i) for i in [0, 1, 2, 3, 4, 5, 6, 7][:int(count)]]) + ']')"/>
+
+  <include file="$(dirname)/sim_drones.launch">
+    <arg name="count" value="$(arg count)"/>
+    <arg name="image_dir" value="$(arg image_dir)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
+
+  <include file="$(find pegasus_ros)/launch/planner.launch">
+    <arg name="agents" value="$(arg _agents)"/>
+    <arg name="agents_hover_height" value="$(arg agents_hover_height)"/>
+    <arg name="mesh_distance" value="$(arg mesh_distance)"/>
+  </include>
+
+  <node pkg="pegasus_ros" type="pegasus_controller.py" name="pegasus_controller" output="screen">
+    <rosparam param="agents" subst_value="true">$(arg _links)</rosparam>
+    <param name="agents_hover_height" value="$(arg agents_hover_height)"/>
+    <param name="calibration_size" value="$(arg calibration_size)"/>
+    <param name="movement" value="$(arg movement)"/>
+  </node>
+
+  <node pkg="pegasus_ros" type="pegasus_mission.py" name="pegasus_mission" output="screen" required="true">
+    <param name="region_file" value="$(arg region_file)"/>
+    <param name="origin_latitude" value="$(arg origin_latitude)"/>
+    <param name="origin_longitude" value="$(arg origin_longitude)"/>
+    <param name="origin_altitude" value="$(arg origin_altitude)"/>
+    <param name="output_dir" value="$(arg output_dir)"/>
+    <param name="image_dir" value="$(arg image_dir)"/>
+    <param name="mission_timeout" value="$(arg mission_timeout)"/>
+  </node>
+</launch>

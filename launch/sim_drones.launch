@@ -1,0 +1,41 @@
+<launch>
+  <!-- Drones first .. first+count-1 of the simulated mission, each with everything a drone runs plus its
+       GCS-side image client: simulated PX4 + camera (pegasus_uav_ros/sim_uav.launch), pegasus_commander,
+       pegasus_image_publisher, and pegasus_image_subscriber (service /uavN/grab_image). Direct ports of the
+       reference on one machine: commander 8444+i, image server 7400+i, image client 8200+i.
+       roslaunch has no loops: this file starts drone `first` and includes itself for the rest. -->
+  <arg name="count" default="3"/>
+  <arg name="first" default="0"/>
+  <arg name="image_dir"/>
+  <arg name="output" default="log"/>
+  <arg name="gps_noise" default=""/>
+
+  <group if="$(eval count > 0)">
+    <include file="$(find pegasus_uav_ros)/launch/sim_uav.launch">
+      <arg name="ns" value="$(eval 'uav' + str(first))"/>
+      <arg name="index" value="$(arg first)"/>
+      <arg name="output" value="$(arg output)"/>
+    </include>
+    <include file="$(find pegasus_uav_ros)/launch/commander.launch">
+      <arg name="index" value="$(arg first)"/>
+      <arg name="output" value="$(arg output)"/>
+    </include>
+    <include file="$(find pegasus_uav_ros)/launch/image_publisher.launch">
+      <arg name="ns" value="$(eval 'uav' + str(first))"/>
+      <arg name="index" value="$(arg first)"/>
+      <arg name="output" value="$(arg output)"/>
+    </include>
+    <include file="$(find pegasus_ros)/launch/image_subscriber.launch">
+      <arg name="ns" value="$(eval 'uav' + str(first))"/>
+      <arg name="index" value="$(arg first)"/>
+      <arg name="save_directory" value="$(arg image_dir)"/>
+      <arg name="output" value="$(arg output)"/>
+    </include>
+  </group>
+  <include if="$(eval count > 1)" file="$(dirname)/sim_drones.launch">
+    <arg name="count" value="$(eval count - 1)"/>
+    <arg name="first" value="$(eval first + 1)"/>
+    <arg name="image_dir" value="$(arg image_dir)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
+</launch>

@@ -1,0 +1,196 @@
+"""pegasus_mission: one survey mission without an operator at the keyboard.
+
+Does what the operator does in rviz, in order: publishes the map origin (as swri_transform_util's
+origin publisher would), publishes the survey polygon from a region file, waits for the planner to accept it,
+calls the controller's ``start_mission``, follows ``/pegasus/mission/state`` until that mission ends, writes
+the controller's report (plus the images taken) to ``mission_report.json`` in the output directory and exits:
+status 0 when the mission completed, 1 when it was aborted or failed. With ``required="true"`` in a launch file
+its exit ends the whole launch, which is how ``./pegasus mission`` runs headless.
+
+:ROS Parameters:
+    ``~region_file`` (str, required): the survey polygon: YAML/CSV of x, y metres in pegasus_map, or GeoJSON
+    in lon/lat (see pegasus_plan.py).
+    ``~origin_latitude``, ``~origin_longitude``, ``~origin_altitude`` (float, the thesis origin 14.081104,
+    100.612743, 7): the global map origin, published latched on ``~origin_topic``.
+    ``~origin_topic`` (str, ``/local_xy_origin``); ``~publish_origin`` (bool, true: false when another node
+    publishes the origin).
+    ``~output_dir`` (str, ``$ROS_HOME/pegasus_mission``): where mission_report.json is written.
+    ``~image_dir`` (str, ''): the image subscribers' save directory, listed in the report.
+    ``~start_service`` (str, ``start_mission``); ``~mission_timeout`` (float, 900 s): a mission still running
+    then is aborted through ``abort_mission`` and counts as failed.
+:ROS Publishers:
+    ``/local_xy_origin`` (geometry_msgs/PoseStamped, latched: position.y latitude, position.x longitude,
+    position.z altitude), ``/pegasus/region_selected`` (geometry_msgs/PolygonStamped, latched).
+:ROS Subscribers:
+    ``/pegasus/region`` (the planner's echo of the accepted polygon), ``/pegasus/mission/state``
+    (std_msgs/String, JSON from pegasus_controller).
+:Service clients:
+    ``start_mission``, ``abort_mission`` (std_srvs/Trigger).
+"""
+import json
+import os
+import sys
+import threading
+
+import rospy
+from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from pegasus_ros.planning.files import read_region
+from pegasus_ros.planning.geometry import PlanningError
+
+THESIS_ORIGIN = (14.081104, 100.612743, 7.0)
+
+
+def write_json_atomic(path, document):
+    tmp = '%s.tmp%d' % (path, os.getpid())
+    with open(tmp, 'w') as stream:
+        json.dump(document, stream, indent=2, sort_keys=False)
+        stream.write('\n')
+    os.replace(tmp, path)
+
+
+class MissionRunner(object):
+    def __init__(self, polygon, origin, output_dir, image_dir='', origin_topic='/local_xy_origin',
+                 publish_origin=True, start_service='start_mission', mission_timeout=900.0):
+        self.polygon = polygon
+        self.origin = origin
+        self.output_dir = output_dir
+        self.image_dir = image_dir
+        self.start_service = start_service
+        self.mission_timeout = mission_timeout
+        self._condition = threading.Condition()
+        self._state = None
+        self._region_accepted = False
+        self.origin_pub = rospy.Publisher(origin_topic, PoseStamped, queue_size=1, latch=True) \
+            if publish_origin else None
+        self.region_pub = rospy.Publisher('/pegasus/region_selected', PolygonStamped, queue_size=1, latch=True)
+        rospy.Subscriber('/pegasus/region', PolygonStamped, self.on_region_echo, queue_size=1)
+        rospy.Subscriber('/pegasus/mission/state', String, self.on_state, queue_size=20)
+
+    def on_region_echo(self, msg):
+        points = [(round(p.x, 3), round(p.y, 3)) for p in msg.polygon.points]
+        with self._condition:
+            if points == [(round(x, 3), round(y, 3)) for x, y in self.polygon]:
+                self._region_accepted = True
+                self._condition.notify_all()
+
+    def on_state(self, msg):
+        try:
+            state = json.loads(msg.data)
+        except ValueError:
+            rospy.logwarn_throttle(10, 'pegasus_mission: mission state is not JSON: %.80s', msg.data)
+            return
+        with self._condition:
+            self._state = state
+            self._condition.notify_all()
+
+    def wait_for(self, predicate, timeout):
+        deadline = rospy.get_time() + timeout
+        with self._condition:
+            while not rospy.is_shutdown() and not predicate():
+                remaining = deadline - rospy.get_time()
+                if remaining <= 0:
+                    return False
+                self._condition.wait(min(remaining, 0.5))
+        return predicate()
+
+    def run(self):
+        """Fly one mission; returns (success, report dict)."""
+        stamp = rospy.Time.now()
+        if self.origin_pub is not None:
+            origin = PoseStamped()
+            origin.header.stamp, origin.header.frame_id = stamp, 'pegasus_map'
+            origin.pose.position.y, origin.pose.position.x, origin.pose.position.z = self.origin
+            origin.pose.orientation.w = 1.0
+            self.origin_pub.publish(origin)
+            rospy.loginfo('pegasus_mission: map origin lat %.6f lon %.6f alt %.1f', *self.origin)
+        region = PolygonStamped()
+        region.header.stamp, region.header.frame_id = stamp, 'pegasus_map'
+        region.polygon.points = [Point32(x=x, y=y, z=0.0) for x, y in self.polygon]
+        self.region_pub.publish(region)
+        if not self.wait_for(lambda: self._region_accepted, 120.0):
+            return False, {'result': 'failed', 'reason': 'the planner did not accept the survey polygon'}
+        rospy.loginfo('pegasus_mission: the planner has the %d-vertex survey polygon', len(self.polygon))
+
+        rospy.wait_for_service(self.start_service, timeout=120.0)
+        start = rospy.ServiceProxy(self.start_service, Trigger)
+        # the controller refuses while it lacks the origin or a drone link: retry until it accepts
+        deadline = rospy.get_time() + 120.0
+        while True:
+            response = start()
+            if response.success:
+                break
+            if rospy.get_time() > deadline or rospy.is_shutdown():
+                return False, {'result': 'failed', 'reason': 'start_mission refused: %s' % response.message}
+            rospy.logwarn_throttle(10, 'pegasus_mission: start_mission refused (%s); retrying', response.message)
+            rospy.sleep(1.0)
+        rospy.loginfo('pegasus_mission: mission started: %s', response.message)
+
+        def started():
+            return self._state is not None and self._state.get('state') not in (None, 'IDLE')
+        self.wait_for(started, 30.0)
+        number = (self._state or {}).get('mission')
+        last = [None]
+
+        def ended():
+            state = self._state or {}
+            if state.get('state') != last[0]:
+                last[0] = state.get('state')
+                rospy.loginfo('pegasus_mission: %s', last[0])
+            report = state.get('report') or {}
+            return state.get('state') == 'IDLE' and report.get('mission') == number
+
+        if not self.wait_for(ended, self.mission_timeout):
+            rospy.logerr('pegasus_mission: mission still running after %.0f s: aborting', self.mission_timeout)
+            try:
+                rospy.ServiceProxy('abort_mission', Trigger)()
+            except rospy.ServiceException as exc:
+                rospy.logerr('pegasus_mission: abort_mission failed: %s', exc)
+            self.wait_for(ended, 120.0)
+            report = dict((self._state or {}).get('report') or {})
+            report['result'] = 'failed'
+            report['reason'] = 'mission timeout (%.0f s)' % self.mission_timeout
+            return False, report
+        report = dict(self._state['report'])
+        return report.get('result') == 'completed', report
+
+    def images(self):
+        if not self.image_dir or not os.path.isdir(self.image_dir):
+            return []
+        return sorted(n for n in os.listdir(self.image_dir) if n.endswith('.jpeg'))
+
+
+def main():
+    rospy.init_node('pegasus_mission')
+    region_file = rospy.get_param('~region_file', '')
+    origin = (float(rospy.get_param('~origin_latitude', THESIS_ORIGIN[0])),
+              float(rospy.get_param('~origin_longitude', THESIS_ORIGIN[1])),
+              float(rospy.get_param('~origin_altitude', THESIS_ORIGIN[2])))
+    output_dir = rospy.get_param('~output_dir', os.path.join(os.environ.get('ROS_HOME', os.path.expanduser(
+        '~/.ros')), 'pegasus_mission'))
+    try:
+        region = read_region(region_file, origin)
+    except PlanningError as exc:
+        rospy.logfatal('pegasus_mission: %s', exc)
+        sys.exit(1)
+    os.makedirs(output_dir, exist_ok=True)
+    runner = MissionRunner(region.polygon, origin, output_dir,
+                           image_dir=rospy.get_param('~image_dir', ''),
+                           origin_topic=rospy.get_param('~origin_topic', '/local_xy_origin'),
+                           publish_origin=bool(rospy.get_param('~publish_origin', True)),
+                           start_service=rospy.get_param('~start_service', 'start_mission'),
+                           mission_timeout=float(rospy.get_param('~mission_timeout', 900.0)))
+    try:
+        success, report = runner.run()
+    except (rospy.ROSException, rospy.ServiceException) as exc:
+        success, report = False, {'result': 'failed', 'reason': str(exc)}
+    report['images'] = runner.images()
+    report['image_dir'] = runner.image_dir
+    path = os.path.join(output_dir, 'mission_report.json')
+    write_json_atomic(path, report)
+    (rospy.loginfo if success else rospy.logerr)('pegasus_mission: %s: %s (report %s, %d images)',
+                                                 report.get('result'), report.get('reason'), path,
+                                                 len(report['images']))
+    sys.exit(0 if success else 1)
