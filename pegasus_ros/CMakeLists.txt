@@ -16,6 +16,8 @@ catkin_install_python(PROGRAMS
   scripts/pegasus_image_subscriber.py
   scripts/pegasus_net_sim.py
   scripts/pegasus_network_status_util_node.py
+  scripts/pegasus_image_rectify.py
+  scripts/pegasus_map_builder.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -27,10 +29,10 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   add_rostest(test/planner.test)
   add_rostest(test/planner_original_params.test)
-  add_rostest(test/net_sim_relay.test)
+  add_rostest(test/net_sim_mesh.test)
   add_rostest(test/network_status.test)
-  add_rostest(test/net_sim_range.test)
   add_rostest(test/net_sim_snr.test)
+  add_rostest(test/net_sim_heartbeat.test)
   add_rostest(test/controller_fake_drones.test)
   add_rostest(test/controller_sim_one.test)
   add_rostest(test/controller_sim_three.test)

@@ -5,7 +5,7 @@ from catkin_pkg.python_setup import generate_distutils_setup
 
 setup(**generate_distutils_setup(
     packages=['pegasus_ros', 'pegasus_ros.planning', 'pegasus_ros.nodes', 'pegasus_ros.motion', 'pegasus_ros.images',
-              'pegasus_ros.network'],
+              'pegasus_ros.network', 'pegasus_ros.mapping'],
     package_data={'pegasus_ros.network': ['*.hpp']},
     package_dir={'': 'src'},
 ))

@@ -18,6 +18,7 @@ PURE = [
     'pegasus_ros/src/pegasus_ros/motion',
     'pegasus_uav_ros/src/pegasus_uav_ros/images',
     'pegasus_ros/src/pegasus_ros/images',
+    'pegasus_ros/src/pegasus_ros/mapping',
 ]
 
 

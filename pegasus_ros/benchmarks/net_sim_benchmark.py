@@ -227,6 +227,7 @@ class Bench:
         self.recovery()
         self.mission_cpu(self.args.image_rate)
         self.mission_cpu(None)
+        self.mission_cpu(None, window=16)
 
     def cpu_during(self, seconds):
         """Percent of one core used by the node over ``seconds``; also prints the split by thread."""
@@ -299,11 +300,13 @@ class Bench:
         print('time to reachable again after leaving range: median %.2f s, max %.2f s (%d runs)'
               % (statistics.median(times), max(times), len(times)))
 
-    def mission_cpu(self, image_rate):
-        """3 drones flying circles within range, heartbeats at 1 Hz each, one stop-and-wait image transfer
-        paced at ``image_rate`` chunks per second (None: as fast as the round trips allow)."""
+    def mission_cpu(self, image_rate, window=1):
+        """3 drones flying circles within range, heartbeats at 1 Hz each, one image transfer: stop-and-wait
+        paced at ``image_rate`` chunks per second (None: as fast as the round trips allow), or with ``window``
+        requests outstanding (as pegasus_image_subscriber's client, window 16)."""
         stop = threading.Event()
         counts = {'chunks': 0, 'heartbeats': 0, 'lost': 0}
+        heartbeat_rtts = []
 
         def fly():
             t0 = time.monotonic()
@@ -316,10 +319,28 @@ class Bench:
         def heartbeats():
             while not stop.is_set():
                 for client in self.control:
-                    if client.round_trip(size=300, timeout=0.5) is None:
+                    rtt = client.round_trip(size=300, timeout=0.5)
+                    if rtt is None:
                         counts['lost'] += 1
+                    else:
+                        heartbeat_rtts.append(rtt * 1000.0)
                     counts['heartbeats'] += 1
                 stop.wait(1.0)
+
+        def images_windowed():
+            client = self.image_clients[0]
+            client.sock.settimeout(0.5)
+            sent = 0
+            while not stop.is_set():
+                while sent - counts['chunks'] < window:
+                    client.sock.sendto((b'img%013d' % sent).ljust(40, b'.'), client.target)
+                    sent += 1
+                try:
+                    client.sock.recv(65536)
+                    counts['chunks'] += 1
+                except socket.timeout:
+                    counts['lost'] += sent - counts['chunks']
+                    sent = counts['chunks']
 
         def images():
             k = 0
@@ -337,7 +358,8 @@ class Bench:
 
         self.place(uav0=(30.0, 0.0, 30.0), uav1=(0.0, 30.0, 30.0), uav2=(-30.0, 0.0, 30.0))
         self.wait(lambda: all(self.route('control_station', d) for d in ('uav0', 'uav1', 'uav2')), 30)
-        threads = [threading.Thread(target=f, daemon=True) for f in (fly, heartbeats, images)]
+        threads = [threading.Thread(target=f, daemon=True)
+                   for f in (fly, heartbeats, images if window == 1 else images_windowed)]
         for thread in threads:
             thread.start()
         time.sleep(2.0)
@@ -349,8 +371,12 @@ class Bench:
             thread.join(timeout=2)
         print('CPU during a 3-drone mission load (%.0f s: poses 50 Hz x 3, heartbeats 1 Hz x 3, image chunks '
               '%.0f/s of 1000 B, %s): %.1f %% of one core; %d datagrams unanswered of %d'
-              % (self.args.mission_seconds, rate, 'paced' if image_rate else 'stop-and-wait at full speed', cpu,
+              % (self.args.mission_seconds, rate, 'window %d' % window if window > 1 else
+                 'paced' if image_rate else 'stop-and-wait at full speed', cpu,
                  counts['lost'], counts['chunks'] + counts['heartbeats']))
+        if heartbeat_rtts:
+            print('    heartbeat RTT under this load: median %.2f ms, p95 %.2f ms'
+                  % (statistics.median(heartbeat_rtts), percentile(heartbeat_rtts, 95)))
 
     def stop(self):
         for process in reversed(self.processes):

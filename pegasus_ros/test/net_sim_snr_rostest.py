@@ -12,7 +12,6 @@ from std_msgs.msg import Float64
 
 from net_sim_testlib import DroneApp, GcsApp, Mesh, wait_for
 
-OFFSET = 10000
 NODES = ['control_station', 'uav0']
 DISTANCES = [10.0, 30.0, 48.0]
 
@@ -26,8 +25,8 @@ class SnrTest(unittest.TestCase):
                            for n in NODES]
         cls.mesh = Mesh(['uav0'])
         cls.mesh.move('uav0', DISTANCES[0])
-        cls.drone = DroneApp(4444 + OFFSET)
-        cls.gcs = GcsApp(6444 + OFFSET, 3444 + OFFSET)
+        cls.drone = DroneApp(31230)
+        cls.gcs = GcsApp(31210, 31200)
         cls.mesh.wait_ready(timeout=100)
         cls.traffic = True
         threading.Thread(target=cls.keep_traffic, daemon=True).start()  # frames for the receivers to measure

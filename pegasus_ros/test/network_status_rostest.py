@@ -10,7 +10,7 @@ import rospy
 import rostest
 from std_msgs.msg import Float64
 
-PORT = 22998
+PORT = 31099
 PREFIX = '/pegasus/network/snr/'
 MALFORMED = [b'garbage', b'/uav7/abc/-94', b'\xff\xfe\x00', b'/bad name/-60/-90', b'/uav8/-60/-90/3',
              b'/uav9/-60', b'/uav10/inf/-90', b'']

@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pytest
+import yaml
 
 from pegasus_ros.network.emulator import (INSTALL_HINT, EmulatorError, MeshConfig, direct_range,
                                           log_distance_range)
@@ -20,6 +21,11 @@ def test_default_direct_range_relays_a_drone_at_70_m():
     assert 2 * 35.0 > span and 35.0 < span  # 70 m out: only through a drone half-way
 
 
+def test_modes_of_other_standards_are_accepted():
+    config(wifi_standard='80211g', wifi_mode='ErpOfdmRate24Mbps').validate()
+    config(wifi_standard='80211n', wifi_mode='HtMcs3').validate()
+
+
 def test_range_follows_the_log_distance_law():
     # 10 dB more power at exponent 3 multiplies the range by 10 ** (1 / 3)
     assert log_distance_range(26.0) / log_distance_range(16.0) == pytest.approx(10 ** (1 / 3.0))
@@ -34,8 +40,13 @@ def test_range_follows_the_log_distance_law():
     (dict(tx_power_dbm=float('nan')), 'tx_power_dbm'),
     (dict(olsr_intervals={'HelloInterval': -1}), 'HelloInterval'),
     (dict(station_position=(0.0, float('inf'), 0.0)), 'position'),
+    (dict(wifi_mode='OfdmRate25Mbps'), 'wifi_mode'),
+    (dict(wifi_standard='80211b'), 'wifi_mode'),  # the default mode is 802.11a's
+    (dict(loss_attributes=[('Exponent', 2.0)]), 'mapping'),
+    (dict(trace_port=70000), 'trace_port'),
 ])
 def test_bad_settings_are_refused(kwargs, reason):
+    """ns-3 aborts the whole process on some of these, so they are refused before it sees them."""
     with pytest.raises(EmulatorError, match=reason):
         config(**kwargs).validate()
 
@@ -48,3 +59,13 @@ def test_without_ns3_the_error_says_how_to_install_it():
                           timeout=60, env=dict(os.environ))
     assert proc.returncode == 3, proc.stdout
     assert 'pip install ns3' in proc.stdout.decode() and INSTALL_HINT[:40] in proc.stdout.decode()
+
+
+def test_launch_file_passes_its_arguments_to_both_nodes():
+    proc = subprocess.run(['roslaunch', '--dump-params', 'pegasus_ros', 'net_sim.launch', 'count:=2',
+                           'trace_port:=31999', 'station_position:=[5, 6, 0]'],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, env=dict(os.environ))
+    params = yaml.safe_load(proc.stdout.decode())
+    assert proc.returncode == 0, proc.stdout
+    assert params['/pegasus_net_sim/count'] == 2 and params['/pegasus_net_sim/station_position'] == [5, 6, 0]
+    assert params['/pegasus_net_sim/trace_port'] == params['/pegasus_network_status_util_node/udp_port'] == 31999

@@ -70,6 +70,20 @@ def test_reachable_cells_match_an_exhaustive_search(mode):
     assert np.array_equal(reach, truth)
 
 
+@pytest.mark.parametrize('mode', ['connected', 'pairwise'])
+def test_reachable_cells_of_four_agents_match_an_exhaustive_search(mode):
+    cfg = config(agents=['a', 'b', 'c', 'd'], mesh_distance=22, agents_hover_height=10, mesh_constraint=mode)
+    grid = generate_viewpoints([(0, 0), (60, 0), (60, 40), (0, 40)], 10)
+    problem = CoverageProblem(grid, cfg)
+    truth = np.zeros(problem.V, dtype=bool)
+    for cells in itertools.combinations(range(problem.V), 4):
+        if problem.mesh_ok(cells):
+            truth[list(cells)] = True
+    reach = problem.reachable_cells()
+    assert truth.any() and not truth.all()
+    assert np.array_equal(reach, truth)
+
+
 def test_hundred_metre_square_with_mesh_40_has_77_cells_a_chain_can_reach():
     grid = generate_viewpoints([(0, 0), (100, 0), (100, 100), (0, 100)], 10)
     reach = CoverageProblem(grid, config(mesh_distance=40)).reachable_cells()

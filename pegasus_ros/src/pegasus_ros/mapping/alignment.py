@@ -80,7 +80,7 @@ def up_from_viewing_directions(directions):
 
 def fit_plane_ransac(points, threshold, iterations=300, seed=0):
     """(unit normal, offset, inlier mask) of the plane with the most points within ``threshold``, refitted
-    to its inliers by least squares (SVD). Deterministic for a given seed."""
+    to its inliers by least squares. Deterministic for a given seed."""
     points = np.asarray(points, float).reshape(-1, 3)
     if len(points) < 3:
         raise AlignmentError('a plane needs at least 3 points, got %d' % len(points))
@@ -101,8 +101,9 @@ def fit_plane_ransac(points, threshold, iterations=300, seed=0):
         raise AlignmentError('no plane found among %d points' % len(points))
     for _ in range(2):
         centroid = points[best].mean(axis=0)
-        _, _, vt = np.linalg.svd(points[best] - centroid)
-        normal = vt[2]
+        spread = points[best] - centroid
+        _, vectors = np.linalg.eigh(spread.T @ spread)
+        normal = vectors[:, 0]      # the direction of least spread
         refined = np.abs((points - centroid) @ normal) < threshold
         if refined.sum() < 3:
             break

@@ -18,6 +18,7 @@ folder (kept as ``work/`` with ``keep_work``).
 import collections
 import math
 import os
+import resource
 import shutil
 import tempfile
 import time
@@ -39,7 +40,7 @@ class SfmError(RuntimeError):
 SfmOptions = collections.namedtuple('SfmOptions', [
     'mapper',             # 'incremental' or 'global'
     'max_features',       # SIFT features per image
-    'first_octave',       # SIFT first octave (-1 upsamples: more features on small images); None: by image size
+    'first_octave',       # SIFT first octave: 0 (COLMAP's -1 upsamples first: 2-3 x the features, 5 x slower)
     'neighbours',         # images matched with each image (GPS nearest)
     'max_pair_distance',  # m; None: 5 x the median GPS spacing
     'gps_threshold',      # m, horizontal residual of an inlier GPS position in the alignment
@@ -56,7 +57,7 @@ SfmOptions = collections.namedtuple('SfmOptions', [
     'keep_work',
     'verbose',
 ])
-SfmOptions.__new__.__defaults__ = ('incremental', 4096, None, 15, None, 4.0, 'ground', 'auto', 0.25, None,
+SfmOptions.__new__.__defaults__ = ('incremental', 4096, 0, 15, None, 4.0, 'ground', 'auto', 0.25, None,
                                    60e6, 2.0, True, None, None, 0, False, False)
 
 
@@ -161,6 +162,7 @@ class SfmEngine(object):
                 shutil.rmtree(work, ignore_errors=True)
         self.progress.finish()
         report['time_s'] = dict(self.progress.times, total=time.monotonic() - started)
+        report['peak_rss_mib'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         outputs.atomic_write(os.path.join(self.out_dir, 'map_report.json'), outputs.report_json(report))
         return report
 
@@ -189,10 +191,7 @@ class SfmEngine(object):
         for key, group in groups.items():
             reader = pycolmap.ImageReaderOptions()
             reader.existing_camera_id = camera_ids[key]
-            first_octave = options.first_octave
-            if first_octave is None:
-                first_octave = -1 if max(key.width, key.height) <= 1024 else 0
-            extraction.sift.first_octave = int(first_octave)
+            extraction.sift.first_octave = int(options.first_octave)
             chunk = max(1, len(records) // 20)
             for start in range(0, len(group), chunk):
                 part = group[start:start + chunk]

@@ -24,6 +24,15 @@ STACKS = ('adhoc', '80211s')
 STANDARDS = {'80211a': 'WIFI_STANDARD_80211a', '80211g': 'WIFI_STANDARD_80211g', '80211b': 'WIFI_STANDARD_80211b',
              '80211n': 'WIFI_STANDARD_80211n', '80211ac': 'WIFI_STANDARD_80211ac',
              '80211ax': 'WIFI_STANDARD_80211ax'}
+_OFDM = ['OfdmRate%dMbps' % r for r in (6, 9, 12, 18, 24, 36, 48, 54)]
+_DSSS = ['DsssRate1Mbps', 'DsssRate2Mbps', 'DsssRate5_5Mbps', 'DsssRate11Mbps']
+# ns-3 aborts the process on a mode name it does not know, so the names are checked here first
+WIFI_MODES = {'80211a': _OFDM,
+              '80211b': _DSSS,
+              '80211g': ['ErpOfdmRate%dMbps' % r for r in (6, 9, 12, 18, 24, 36, 48, 54)] + _DSSS,
+              '80211n': ['HtMcs%d' % i for i in range(32)] + _OFDM,
+              '80211ac': ['VhtMcs%d' % i for i in range(10)] + _OFDM,
+              '80211ax': ['HeMcs%d' % i for i in range(12)] + _OFDM}
 
 
 class Ns3Missing(RuntimeError):
@@ -58,11 +67,20 @@ class MeshConfig:
             raise EmulatorError('stack %r is not one of %s' % (self.stack, ', '.join(STACKS)))
         if self.wifi_standard not in STANDARDS:
             raise EmulatorError('wifi_standard %r is not one of %s' % (self.wifi_standard, ', '.join(STANDARDS)))
+        if self.wifi_mode not in WIFI_MODES[self.wifi_standard]:
+            raise EmulatorError('wifi_mode %r is not a mode of %s: %s' % (self.wifi_mode, self.wifi_standard,
+                                                                          ', '.join(WIFI_MODES[self.wifi_standard])))
+        if not isinstance(self.loss_attributes, dict):
+            raise EmulatorError('propagation loss attributes must be a mapping, got %r' % (self.loss_attributes,))
         for name, value in [('tx_power_dbm', self.tx_power_dbm), ('trace_period', self.trace_period)]:
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise EmulatorError('%s must be a finite number, got %r' % (name, value))
         if self.trace_period <= 0:
             raise EmulatorError('trace_period must be positive')
+        for name in ('trace_source_port', 'trace_port'):
+            port = getattr(self, name)
+            if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+                raise EmulatorError('%s must be a port number 1..65535, got %r' % (name, port))
         for name, value in self.olsr_intervals.items():
             if not isinstance(value, (int, float)) or not value > 0:
                 raise EmulatorError('OLSR %s must be a positive number of seconds, got %r' % (name, value))
@@ -85,6 +103,13 @@ def direct_range(config):
     attributes = {k: float(v) for k, v in config.loss_attributes.items()}
     return log_distance_range(config.tx_power_dbm, attributes.get('Exponent', 3.0),
                               attributes.get('ReferenceDistance', 1.0), attributes.get('ReferenceLoss', 46.6777))
+
+
+def ns3_available():
+    """Whether the ns3 package is installed (without the 10-20 s import), for launch scripts choosing between
+    the emulator and direct ports."""
+    import importlib.util
+    return importlib.util.find_spec('ns3') is not None and importlib.util.find_spec('cppyy') is not None
 
 
 def load_ns3():
@@ -118,6 +143,15 @@ class Emulator:
 
     def start(self):
         """Sets up ns-3 and starts forwarding; raises EmulatorError (a bound port, a bad model name...)."""
+        try:
+            self._start()
+        except EmulatorError:
+            self._plane = None
+            with contextlib.suppress(Exception):
+                self.ns.Simulator.Destroy()  # drop the half-built nodes
+            raise
+
+    def _start(self):
         ns, cppyy = self.ns, self.cppyy
         if not hasattr(cppyy.gbl, 'pegasus_net_sim'):
             cppyy.include(HEADER)
@@ -146,13 +180,13 @@ class Emulator:
         internet = ns.InternetStackHelper()
         internet.SetRoutingHelper(olsr)
         internet.Install(nodes)
+        ns.Ipv4AddressGenerator.Reset()  # process-wide: a second emulator after stop() starts afresh
         addresses = ns.Ipv4AddressHelper()
         addresses.SetBase(ns.Ipv4Address('10.1.1.0'), ns.Ipv4Mask('255.255.255.0'))
         addresses.Assign(devices)
         ns.NeighborCacheHelper().PopulateNeighborCache()
         if self.config.pcap_prefix:
-            phy.EnablePcapAll(self.config.pcap_prefix, False) if self.config.stack == 'adhoc' \
-                else phy.EnablePcapAll(self.config.pcap_prefix)
+            phy.EnablePcapAll(self.config.pcap_prefix, False)
 
         plane = cppyy.gbl.pegasus_net_sim.DataPlane()
         for i, name in enumerate(self.names):
@@ -165,6 +199,7 @@ class Emulator:
         plane.SetMeshHeaders(self.config.stack == '80211s')
         plane.SetTrace(self.config.host, self.config.trace_source_port, self.config.trace_port,
                        float(self.config.trace_period))
+        self._plane = plane  # kept alive (it owns the sockets) even when Start fails
         error = str(plane.Start())
         if error:
             raise EmulatorError(error)
@@ -183,11 +218,42 @@ class Emulator:
         if not loss:
             raise EmulatorError('%r is not a PropagationLossModel' % self.config.loss_model)
         for name, value in self.config.loss_attributes.items():
-            if not loss.SetAttributeFailSafe(str(name), ns.StringValue(str(value))):
-                raise EmulatorError('%s has no attribute %s accepting %r' % (self.config.loss_model, name, value))
+            loss.SetAttribute(str(name), self._attribute_value(type_id, str(name), value))
         channel.SetPropagationLossModel(loss)
         channel.SetPropagationDelayModel(ns.CreateObject[ns.ConstantSpeedPropagationDelayModel]())
         return channel
+
+    def _attribute_value(self, type_id, name, value):
+        """A typed, checked ns-3 value for attribute ``name`` (ns-3 aborts on a string it cannot parse)."""
+        ns = self.ns
+        info = ns.TypeId.AttributeInformation()
+        if not type_id.LookupAttributeByName(name, info):
+            raise EmulatorError('%s has no attribute %s' % (self.config.loss_model, name))
+        kind = str(info.checker.GetValueTypeName())
+        try:
+            if isinstance(value, bool) and kind != 'ns3::BooleanValue':
+                raise ValueError('a boolean')
+            if kind == 'ns3::DoubleValue':
+                typed = ns.DoubleValue(float(value))
+            elif kind == 'ns3::UintegerValue':
+                if int(value) != value or value < 0:
+                    raise ValueError('not a non-negative integer')
+                typed = ns.UintegerValue(int(value))
+            elif kind == 'ns3::IntegerValue':
+                if int(value) != value:
+                    raise ValueError('not an integer')
+                typed = ns.IntegerValue(int(value))
+            elif kind == 'ns3::BooleanValue':
+                if not isinstance(value, bool):
+                    raise ValueError('not true or false')
+                typed = ns.BooleanValue(value)
+            else:
+                raise ValueError('attributes of type %s are not supported here' % kind)
+        except (TypeError, ValueError) as exc:
+            raise EmulatorError('%s.%s = %r: %s' % (self.config.loss_model, name, value, exc))
+        if not info.checker.Check(typed):
+            raise EmulatorError('%s.%s = %r is out of its range' % (self.config.loss_model, name, value))
+        return typed
 
     def _devices(self, phy, nodes):
         ns = self.ns

@@ -25,8 +25,8 @@ package the node exits with status 1 and says how to install it.
     reference's table for the drones (see README), every port shifted by ``~port_offset`` (int, 0).
     ``~station_position`` ([x, y, z] in ``world``, [0, 0, 0]).
     ``~pose_topic`` (str, ``ground_truth/pose``): followed as ``<ns>/<pose_topic>``; ``~frame`` (``world``):
-    poses in other frames are ignored with a throttled warning. A drone stays at the station's position
-    until its first pose.
+    poses in other frames or not finite are ignored with a throttled warning. Poses received while ns-3
+    loads are the initial positions; a drone stays at the station's position until its first pose.
     ``~position_rate`` (Hz, 10): how often moved nodes are updated in the simulation.
     ``~stack`` (``adhoc`` | ``80211s``, adhoc), ``~wifi_standard`` (``80211a``), ``~wifi_mode``
     (``OfdmRate24Mbps``, used for data, control and broadcast frames), ``~tx_power_dbm`` (16).
@@ -42,13 +42,16 @@ package the node exits with status 1 and says how to install it.
     after this long.
 :ROS Publishers:
     ``~ready`` (std_msgs/Bool, latched): true once the emulator forwards.
-    ``~statistics`` (std_msgs/String, JSON every ``~statistics_period``): datagrams per proxy row, frames
-    and bytes on the air by kind and by flow, every node's OLSR routes (destination, next hop, hops).
+    ``~statistics`` (std_msgs/String, JSON every ``~statistics_period``): datagrams per proxy row
+    (``from_app``, ``to_app``, ``not_sent``: no route in ns-3, ``delivery_errors``), frames and bytes on the air
+    by kind and by flow, every node's OLSR routes (destination, next hop, hops), the positions in use and
+    the count of ignored poses per drone.
 :ROS Subscribers:
     ``<ns>/<pose_topic>`` (geometry_msgs/PoseStamped, frame ``world``) per drone.
 :ROS Services:
     none.
 """
+import json
 import math
 import os
 import sys
@@ -142,6 +145,8 @@ class NetSimNode:
         self.drones = [n for n in node_names(config.table) if n != STATION]
         self.lock = threading.Lock()
         self.pending = {}   # drone -> latest position not yet applied
+        self.positions = {STATION: tuple(config.station_position)}
+        self.ignored_poses = {drone: 0 for drone in self.drones}
         self.ready = False
         self.ready_pub = rospy.Publisher('~ready', Bool, queue_size=1, latch=True)
         self.statistics_pub = rospy.Publisher('~statistics', String, queue_size=1)
@@ -150,21 +155,27 @@ class NetSimNode:
 
     def on_pose(self, msg, drone):
         if msg.header.frame_id.lstrip('/') != self.frame:
-            rospy.logwarn_throttle(5.0, 'net_sim: pose of %s in frame %r ignored (expected %r)'
-                                   % (drone, msg.header.frame_id, self.frame))
+            self.ignore(drone, 'pose of %s in frame %r ignored (expected %r)'
+                        % (drone, msg.header.frame_id, self.frame))
             return
         p = msg.pose.position
         position = (p.x, p.y, p.z)
         if not all(math.isfinite(v) for v in position):
-            rospy.logwarn_throttle(5.0, 'net_sim: pose of %s is not finite %r: ignored' % (drone, position))
+            self.ignore(drone, 'pose of %s is not finite %r: ignored' % (drone, position))
             return
         with self.lock:
             self.pending[drone] = position
+
+    def ignore(self, drone, reason):
+        with self.lock:
+            self.ignored_poses[drone] += 1
+        rospy.logwarn_throttle(5.0, 'net_sim: %s' % reason)
 
     def attach(self, emulator):
         """Starts ``emulator`` with the positions received so far and forwards the next ones to it."""
         with self.lock:
             self.config.initial_positions.update(self.pending)
+            self.positions.update(self.pending)
             self.pending = {}
         if self.config.initial_positions:
             rospy.loginfo('net_sim: initial positions %s' % ', '.join(
@@ -177,6 +188,7 @@ class NetSimNode:
             pending, self.pending = self.pending, {}
         for drone, position in pending.items():
             self.emulator.set_position(drone, *position)
+            self.positions[drone] = position
 
     def check_ready(self, started, snapshot):
         if self.ready:
@@ -198,9 +210,12 @@ class NetSimNode:
         self.ready_pub.publish(Bool(data=True))
 
     def summary(self, snapshot):
+        with self.lock:
+            ignored = dict(self.ignored_poses)
         return statistics.summarize(snapshot, extra=dict(
             nodes=node_names(self.config.table), proxy_table=as_parameter(self.config.table),
-            direct_range_m=direct_range(self.config)))
+            direct_range_m=direct_range(self.config), ignored_poses=ignored,
+            positions={name: list(p) for name, p in self.positions.items()}))
 
     def spin(self):
         started = time.monotonic()
@@ -217,7 +232,7 @@ class NetSimNode:
                 self.check_ready(started, snapshot)
                 if now >= next_statistics:
                     next_statistics = now + self.statistics_period
-                    self.statistics_pub.publish(String(data=statistics.json.dumps(self.summary(snapshot))))
+                    self.statistics_pub.publish(String(data=json.dumps(self.summary(snapshot))))
             try:
                 rate.sleep()
             except rospy.ROSInterruptException:

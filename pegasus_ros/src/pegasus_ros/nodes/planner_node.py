@@ -20,7 +20,10 @@ original's launch files work unchanged.
     ``~depth_exit`` (16), ``~c_power`` (0.4), ``~retry_threshold`` (8), ``~early_exit`` (1024),
     ``~num_directions`` (9 or 4): the thesis' A* parameters (globals ``param_depth_exit``, ``param_c_power``,
     ``param_retry_threshold``, ``param_early_exit``, ``param_num_directions``).
-    ``~algorithm`` (str, the planner's default): ``thesis`` for the thesis' iterative A*.
+    ``~algorithm`` (str, lockstep): ``lockstep`` (this port's beam search over joint steps, the default) or
+    ``thesis`` (the thesis' iterative A*).
+    ``~beam_width`` (int, 0: chosen from the number of viewpoints), ``~time_limit_s`` (float, the planner's
+    default): bounds of the lockstep search.
     ``~max_cells`` (int, 2000): refuse grids with more cells.
     ``~frame_id`` (str, pegasus_map): the global map frame; polygons in other frames are transformed with tf2.
 :ROS Subscribers:
@@ -253,6 +256,8 @@ def read_config():
         camera_file=camera_file,
         front_overlap=_param('front_overlap', None, defaults.front_overlap),
         side_overlap=_param('side_overlap', None, defaults.side_overlap),
+        beam_width=int(_param('beam_width', None, defaults.beam_width)),
+        time_limit_s=float(_param('time_limit_s', None, defaults.time_limit_s)),
     )
     return PlannerConfig(**kwargs)
 

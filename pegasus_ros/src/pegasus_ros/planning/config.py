@@ -21,8 +21,9 @@ class PlannerConfig:
     ground) or ``ground``. ``algorithm``: ``lockstep`` (this port's planner) or ``thesis`` (the thesis'
     iterative A*). ``camera_file`` with ``front_overlap``/``side_overlap`` (%): the cell size is the smaller
     of the two viewpoint spacings at agents_hover_height (pegasus_fov's formula) instead of ``grid_size``.
-    ``beam_width`` and ``time_limit_s`` bound the lockstep planner's search (``beam_width`` 0: chosen from
-    the number of viewpoints).
+    ``beam_width`` sets the lockstep planner's beam (0: chosen from the number of viewpoints);
+    ``time_limit_s`` is a safety net on planning time (lockstep: past it the search narrows to a greedy one;
+    thesis: its iterations stop after 2 x time_limit_s).
     """
     agents: List[str] = dataclasses.field(default_factory=lambda: ['uav0', 'uav1', 'uav2'])
     agents_hover_height: float = 30.0
@@ -42,7 +43,7 @@ class PlannerConfig:
     front_overlap: Optional[float] = None
     side_overlap: Optional[float] = None
     beam_width: int = 0
-    time_limit_s: float = 8.0
+    time_limit_s: float = 20.0
 
     def validated(self):
         """A copy with normalised types; :class:`PlanningError` for a value that cannot work."""

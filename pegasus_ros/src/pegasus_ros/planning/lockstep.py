@@ -11,10 +11,11 @@ number of poses: poses so far + unvisited reachable viewpoints + the moves the n
 unvisited viewpoint + isolated unvisited viewpoints (each costs a detour) + optionally the relays still needed
 for the viewpoints left (cells that only a chain of h agents reaches count h - 1: covering them while the chain is
 out saves bringing it back). Agents may finish only where the viewpoints left stay reachable for the others.
-Viewpoints that no configuration can reach are left out of the goal. Several rankings are tried (the first
-gets ``time_limit_s``, the others start while less than a quarter of it is used; past a run's time the beam
-narrows to 1, so the limit is soft) and the plan with the fewest poses kept; an improvement pass then deletes waiting and revisiting poses and cuts path ends whenever every
-constraint still holds at every lockstep index and no viewpoint is lost.
+Viewpoints that no configuration can reach are left out of the goal. Several rankings are tried, the others
+within twice the work (expansions) of the first, and the plan with the fewest poses kept; the results do not
+depend on the machine's speed unless the safety net ``time_limit_s`` is reached (then the beam narrows to 1
+and no further ranking starts). An improvement pass then deletes waiting and revisiting poses and cuts path
+ends whenever every constraint still holds at every lockstep index and no viewpoint is lost.
 """
 import itertools
 import time
@@ -27,6 +28,7 @@ from .model import STAY, move_codes
 
 FINISH = -1
 FAR = 10 ** 6
+EXTRA_RUNS = 2  # the other rankings may use this many times the work of the first run
 
 
 def rankings(w):
@@ -87,7 +89,7 @@ class LockstepPlanner(object):
         self.work = {'expansions': 0, 'beam_runs': 0}
         self.hops = self._hop_levels()
         self._combo_cache = {}
-        self.children_factor = 2.0
+        self.children_factor = 0.5  # children kept per state, times the beam width
         self._finish_code = np.array([FINISH])
         self._option_codes, self._option_targets = [], []
         for c in range(self.V):
@@ -154,21 +156,22 @@ class LockstepPlanner(object):
         if self.hops[reachable].max(initial=1) < 3:
             settings[0], settings[1] = settings[1], settings[0]  # no long relay chains: plain ranking first
         best = None
+        budget = None
+        deadline = started + limit
         for k, (beam_width, w_travel, w_isolated, w_hop) in enumerate(settings):
-            elapsed = time.monotonic() - started
-            if k > 0 and elapsed > limit / 4.0:
+            if k > 0 and (self.work['expansions'] >= budget or time.monotonic() > started + limit / 2.0):
                 break
-            deadline = started + (limit if k == 0 else limit / 2.0)
             paths = self._beam(start, reachable, beam_width, w_travel, w_isolated, w_hop, deadline)
             self.work['beam_runs'] += 1
-            if paths is None:
-                continue
-            paths = self.improve(paths, time.monotonic() + max(0.5, limit / 4.0))
+            if budget is None:
+                budget = EXTRA_RUNS * self.work['expansions']  # later runs: a fixed amount of work, not of time
+            paths = self.improve(paths, deadline)
             score = self._score(paths)
             if best is None or score < best[0]:
                 best = (score, paths)
             if -best[0][0] == int(reachable.sum()) and best[0][1] == -best[0][0]:
                 break  # every reachable viewpoint covered with one pose each: nothing left to gain
+        self.work['time_limit_hit'] = time.monotonic() > deadline
         return best[1]
 
     def _auto_width(self):

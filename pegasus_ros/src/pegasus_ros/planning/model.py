@@ -155,40 +155,43 @@ class CoverageProblem(object):
                 level = self.link[level].any(axis=0) & ~reached
                 reached |= level
             return reached
-        # pairwise: a clique of n cells containing c with one station-linked cell
+        # pairwise: a clique of n cells containing c with one station-linked member
+        station, link = self.station_ok, self.link
         out = np.zeros(V, dtype=bool)
+        if n == 1:
+            return station.copy()
         for c in range(V):
-            out[c] = self._pairwise_clique(c)
+            if station[c]:
+                out[c] = self._has_clique(np.nonzero(link[c])[0], n - 1)
+                continue
+            seeds = np.nonzero(link[c] & station)[0]
+            if seeds.size == 0:
+                continue
+            common = link[c][None, :] & link[seeds]  # cells linked to c and to a station-linked seed
+            out[c] = any(self._has_clique(np.nonzero(row)[0], n - 2) for row in common)
         return out
 
-    def _pairwise_clique(self, c, budget=5000):
-        """Is there a clique of n cells (all pairs linked) containing c with a station-linked member?
-
-        Exact search with a budget of steps; past the budget the cell counts as reachable (the answer stays an
-        upper bound of what plans can reach)."""
-        n = self.n_agents
-        if n == 1:
-            return bool(self.station_ok[c])
-        steps = [0]
-
-        def extend(members, pool):
-            if len(members) == n:
-                return any(self.station_ok[m] for m in members)
-            steps[0] += 1
-            if steps[0] > budget:
-                return True
-            need_station = not any(self.station_ok[m] for m in members)
-            for k, q in enumerate(pool):
-                if len(members) == n - 1 and need_station and not self.station_ok[q]:
-                    continue
-                rest = [r for r in pool[k + 1:] if self.link[q, r]]
-                if len(members) + 1 + len(rest) < n:
-                    continue
-                if extend(members + [q], rest):
-                    return True
+    def _has_clique(self, pool, k, budget=None):
+        """Is there a clique of k cells among ``pool``? Exact, with a budget of steps for k >= 3 past which the
+        answer is yes (so reachability stays an upper bound of what plans can reach)."""
+        if k <= 0:
+            return True
+        if k == 1:
+            return len(pool) > 0
+        if len(pool) < k:
             return False
-
-        return extend([c], np.nonzero(self.link[c])[0].tolist())
+        if k == 2:
+            return bool(self.link[np.ix_(pool, pool)].any())
+        budget = budget if budget is not None else [2000]
+        for index, q in enumerate(pool):
+            budget[0] -= 1
+            if budget[0] < 0:
+                return True
+            rest = pool[index + 1:]
+            rest = rest[self.link[q, rest]]
+            if self._has_clique(rest, k - 1, budget):
+                return True
+        return False
 
 
 def lockstep_positions(paths):

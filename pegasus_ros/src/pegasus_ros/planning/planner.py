@@ -6,7 +6,7 @@ from typing import Dict, List, Tuple
 
 from .config import PlannerConfig, resolve_grid_size
 from .geometry import PlanningError, generate_viewpoints, validate_polygon
-from .model import MOVES, CoverageProblem, check_plan
+from .model import CoverageProblem, check_plan
 
 
 @dataclasses.dataclass
@@ -147,12 +147,14 @@ def plan_coverage(polygon, config=None):
         cell_paths = sequential_to_paths(states, n)
         work = {'expansions': planner.expansions, 'iterations': planner.iterations}
         if planner.stopped_on_time:
-            notes.append('thesis search stopped after %.0f s (4 x time_limit_s)' % planner.time_limit)
+            notes.append('thesis search stopped after %.0f s (2 x time_limit_s)' % planner.time_limit)
     else:
         from .lockstep import LockstepPlanner
         planner = LockstepPlanner(problem, config)
         cell_paths = planner.plan(start, reachable)
-        work = planner.work
+        work = dict(planner.work)
+        if work.pop('time_limit_hit', False):
+            notes.append('lockstep search reached time_limit_s %.0f s and finished greedily' % config.time_limit_s)
     paths, cells_by_agent = {}, {}
     for agent, cells in zip(config.agents, cell_paths):
         paths[agent], cells_by_agent[agent] = poses_from_cells(problem, cells, config.agents_hover_height, n == 1)
@@ -196,5 +198,3 @@ def verify(result, config):
     """check_plan on a PlanResult (grid moves and viewpoints included)."""
     return check_plan(result.paths, config.validated(), grid_size=result.grid_size, viewpoints=result.viewpoints)
 
-
-__all__ = ['PlanResult', 'plan_coverage', 'start_cells', 'verify', 'MOVES']

@@ -18,7 +18,7 @@ search stops when every cell is visited or after ``retry_threshold`` iterations 
 h; the partial paths are concatenated and trailing states that visit nothing new are pruned. Retries after a
 non-improving iteration use the reversed move order, then seeded shuffles of it (the original built these
 orders and never used them). As a safety stop for huge grids (not part of the thesis), the iterations end after
-4 x ``time_limit_s``.
+2 x ``time_limit_s``.
 """
 import heapq
 import random
@@ -80,7 +80,7 @@ class ThesisPlanner(object):
         self.mesh_cache = {}
         self.expansions = 0
         self.iterations = 0
-        self.time_limit = 4.0 * float(config.time_limit_s)
+        self.time_limit = 2.0 * float(config.time_limit_s)
         self.stopped_on_time = False
 
     # -- constraint checks -------------------------------------------------------------------------------
