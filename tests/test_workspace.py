@@ -19,6 +19,7 @@ PURE = [
     'pegasus_uav_ros/src/pegasus_uav_ros/images',
     'pegasus_ros/src/pegasus_ros/images',
     'pegasus_ros/src/pegasus_ros/mapping',
+    'pegasus_ros/src/pegasus_ros/network',
 ]
 
 
