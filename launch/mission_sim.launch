@@ -16,12 +16,24 @@
   <arg name="movement" default="strafe"/>
   <arg name="mission_timeout" default="900"/>
   <arg name="output" default="log"/>
+  <!-- direct: UDP straight between GCS and drones; ns3: through pegasus_net_sim (the mesh emulated with ns-3,
+       OLSR, nodes following the drones), as the thesis' simulation did -->
+  <arg name="network" default="direct"/>
 
-  <!-- uav0, uav1, ... and the controller's agents [[uavN, [127.0.0.1, 8444+N], 5444+N], ...] -->
-  <arg name="_agents" value="$(eval '[' + ', '.join(['uav%d' % i for i in [0, 1, 2, 3, 4, 5, 6, 7][:int(count)]]) + ']')"/>
-  <arg name="_links" value="$(eval '[' + ', '.join(['[uav%d, [127.0.0.1, %d], %d]' % (i, 8444 + i, 5444 + i) for i in [0, 1, 2, 3, 4, 5, 6, 7][:int(count)]]) + ']')"/>
+  <!-- uav0, uav1, ... (up to 5) and the controller's agents [[uavN, [127.0.0.1, 8444+N], 5444+N], ...]
+       (3444+N and 6444+N through the network emulator) -->
+  <arg name="_agents" value="$(eval '[' + ', '.join(['uav%d' % i for i in [0, 1, 2, 3, 4][:int(count)]]) + ']')"/>
+  <arg name="_send" value="$(eval 8444 if network == 'direct' else 3444)"/>
+  <arg name="_listen" value="$(eval 5444 if network == 'direct' else 6444)"/>
+  <arg name="_links" value="$(eval '[' + ', '.join(['[uav%d, [127.0.0.1, %d], %d]' % tuple(t) for t in [[0, int(_send) + 0, int(_listen) + 0], [1, int(_send) + 1, int(_listen) + 1], [2, int(_send) + 2, int(_listen) + 2], [3, int(_send) + 3, int(_listen) + 3], [4, int(_send) + 4, int(_listen) + 4]]][:int(count)]) + ']')"/>
+
+  <include if="$(eval network == 'ns3')" file="$(find pegasus_ros)/launch/net_sim.launch">
+    <arg name="count" value="$(arg count)"/>
+    <arg name="statistics_prefix" value="$(arg output_dir)/network"/>
+  </include>
 
   <include file="$(dirname)/sim_drones.launch">
+    <arg name="network" value="$(arg network)"/>
     <arg name="count" value="$(arg count)"/>
     <arg name="image_dir" value="$(arg image_dir)"/>
     <arg name="output" value="$(arg output)"/>
@@ -48,5 +60,6 @@
     <param name="output_dir" value="$(arg output_dir)"/>
     <param name="image_dir" value="$(arg image_dir)"/>
     <param name="mission_timeout" value="$(arg mission_timeout)"/>
+    <param name="ready_topic" value="/pegasus_net_sim/ready" if="$(eval network == 'ns3')"/>
   </node>
 </launch>

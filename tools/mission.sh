@@ -6,17 +6,34 @@
 set -eo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 OUT=${PEGASUS_OUTPUT:-$ROOT/output/mission}
+# Each run starts with an empty output folder; the previous run's is kept as <folder>.previous.
+if [ -d "$OUT" ] && [ -n "$(ls -A "$OUT")" ]; then
+  rm -rf "$OUT.previous"
+  mv "$OUT" "$OUT.previous"
+fi
 mkdir -p "$OUT"
-rm -f "$OUT/mission_report.json"
 
 # A master of its own on a free port, so the mission never joins (or collides with) another roscore.
 PORT=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export ROS_MASTER_URI=http://127.0.0.1:$PORT
 export ROS_LOG_DIR=$OUT/logs
 
-echo "[pegasus mission] 3 simulated drones over pegasus_ros/config/sample_region.yaml; outputs in $OUT"
+# The traffic goes through the ns-3 mesh emulator when ns-3 is installed (as the thesis' simulation), else
+# straight between the nodes; network:=direct|ns3 on the command line decides instead.
+network=()
+case " $* " in
+  *" network:="*) ;;
+  *)
+    if python3 -c 'import sys; from pegasus_ros.network.emulator import ns3_available; sys.exit(not ns3_available())'
+    then network=(network:=ns3)
+    else echo "[pegasus mission] ns-3 is not installed (pip install ns3): UDP goes direct, no mesh emulation"
+         network=(network:=direct)
+    fi;;
+esac
+
+echo "[pegasus mission] 3 simulated drones over pegasus_ros/config/sample_region.yaml (${network[*]}); outputs in $OUT"
 status=0
-roslaunch -p "$PORT" "$ROOT/launch/mission_sim.launch" output_dir:="$OUT" "$@" || status=$?
+roslaunch -p "$PORT" "$ROOT/launch/mission_sim.launch" output_dir:="$OUT" "${network[@]}" "$@" || status=$?
 if [ -f "$OUT/mission_report.json" ]; then
   python3 - "$OUT/mission_report.json" <<'PY'
 import json, sys

@@ -32,8 +32,10 @@ class MeshTest(unittest.TestCase):
         cls.mesh.move('uav1', 70.0)
 
     def wait_relayed(self, timeout=40):
-        wait_for(lambda: (self.mesh.route(STATION, 'uav1') or {}).get('hops') == 2, timeout,
-                 'a two-hop route from the station to uav1')
+        # OLSR converges in each direction on its own: wait for both routes
+        wait_for(lambda: (self.mesh.route(STATION, 'uav1') or {}).get('hops') == 2
+                 and (self.mesh.route('uav1', STATION) or {}).get('hops') == 2, timeout,
+                 'two-hop routes between the station and uav1, both ways')
 
     def test_one_hop(self):
         self.place_on_line()

@@ -34,6 +34,11 @@ class Similarity(object):
     def apply_direction(self, vectors):
         return np.asarray(vectors, float).reshape(-1, 3) @ self.rotation.T
 
+    def after(self, first):
+        """The similarity applying ``first``, then this one."""
+        return Similarity(self.scale * first.scale, self.rotation @ first.rotation,
+                          self.scale * self.rotation @ first.translation + self.translation)
+
     def matrix(self):
         """The 3 x 4 matrix [s R | t]."""
         return np.hstack([self.scale * self.rotation, self.translation[:, None]])

@@ -59,7 +59,9 @@ class Grid(object):
 
     def pixel_of(self, x, y):
         """Fractional (col, row) of points, with pixel centres at integers."""
-        return (np.asarray(x, float) - self.x_min) / self.gsd - 0.5, (self.y_max - np.asarray(y, float)) / self.gsd - 0.5
+        col = (np.asarray(x, float) - self.x_min) / self.gsd - 0.5
+        row = (self.y_max - np.asarray(y, float)) / self.gsd - 0.5
+        return col, row
 
 
 def surface_model(points, grid, cell=2.0, filter_size=3):

@@ -97,8 +97,8 @@ def cameras_geojson(rows):
             coordinates = [row['gps_longitude'], row['gps_latitude'], row['gps_altitude']]
         properties = {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in row.items()
                       if k in CAMERA_COLUMNS and k not in ('latitude', 'longitude')}
-        features.append({'type': 'Feature', 'geometry': {'type': 'Point', 'coordinates': [float(c) for c in coordinates]},
-                         'properties': _jsonable(properties)})
+        point = {'type': 'Point', 'coordinates': [float(c) for c in coordinates]}
+        features.append({'type': 'Feature', 'geometry': point, 'properties': _jsonable(properties)})
     return json.dumps({'type': 'FeatureCollection', 'features': features}, indent=1)
 
 

@@ -263,13 +263,17 @@ class SfmEngine(object):
                                               and relief['relief_ratio'] > options.relief_ratio):
             self.log('refining the focal length (relief %.2f of the flight height)' % relief['relief_ratio'])
             ba = pycolmap.BundleAdjustmentOptions()
+            if hasattr(ba, 'print_summary'):
+                ba.print_summary = False
             ba.refine_focal_length = True
             ba.refine_principal_point = False
             ba.refine_extra_params = False
             pycolmap.bundle_adjustment(model, ba)
+            first = fit.transform
             centres = np.array([_centre(im) for im in reg_images])
             fit, levelling = self._align(model, reg_images, centres, gps[reg_index])
             self._transform(pycolmap, model, fit.transform)
+            fit.transform = fit.transform.after(first)     # report model -> ENU as one transform
             refined = True
         reprojection = float(model.compute_mean_reprojection_error())
 

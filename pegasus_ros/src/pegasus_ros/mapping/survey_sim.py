@@ -79,7 +79,8 @@ def simulate_survey(out_dir, camera_file, drones=3, columns=6, rows=5, width=50.
             lat, lon, h = world.geodetic_from_enu(gps_enu)
             amsl = h - world.geoid.separation(lat, lon)
             ok, jpeg = cv2.imencode('.jpg', image, [int(cv2.IMWRITE_JPEG_QUALITY), int(jpeg_quality)])
-            assert ok
+            if not ok:
+                raise RuntimeError('OpenCV could not encode a simulated image')
             tag = GeoTag(lat, lon, amsl, clock, heading_from_enu_yaw(yaw))
             camera = CameraTags('Pegasus', 'sim_camera', calibration.fx, calibration.width, calibration.height, 0.0)
             name = '%s-%d.jpeg' % (ns, i)

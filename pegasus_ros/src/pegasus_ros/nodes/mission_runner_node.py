@@ -16,6 +16,8 @@ its exit ends the whole launch, which is how ``./pegasus mission`` runs headless
     publishes the origin).
     ``~output_dir`` (str, ``$ROS_HOME/pegasus_mission``): where mission_report.json is written.
     ``~image_dir`` (str, ''): the image subscribers' save directory, listed in the report.
+    ``~ready_topic`` (str, ''): a latched std_msgs/Bool to wait for (true) before anything else, e.g.
+    ``/pegasus_net_sim/ready`` when the traffic goes through the network emulator; ``~ready_timeout`` (120 s).
     ``~start_service`` (str, ``start_mission``); ``~mission_timeout`` (float, 900 s): a mission still running
     then is aborted through ``abort_mission`` and counts as failed.
 :ROS Publishers:
@@ -34,7 +36,7 @@ import threading
 
 import rospy
 from geometry_msgs.msg import Point32, PolygonStamped, PoseStamped
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from pegasus_ros.planning.files import read_region
@@ -53,13 +55,17 @@ def write_json_atomic(path, document):
 
 class MissionRunner(object):
     def __init__(self, polygon, origin, output_dir, image_dir='', origin_topic='/local_xy_origin',
-                 publish_origin=True, start_service='start_mission', mission_timeout=900.0):
+                 publish_origin=True, start_service='start_mission', mission_timeout=900.0, ready_topic='',
+                 ready_timeout=120.0):
         self.polygon = polygon
         self.origin = origin
         self.output_dir = output_dir
         self.image_dir = image_dir
         self.start_service = start_service
         self.mission_timeout = mission_timeout
+        self.ready_topic = ready_topic
+        self.ready_timeout = ready_timeout
+        self._ready = not ready_topic
         self._condition = threading.Condition()
         self._state = None
         self._region_accepted = False
@@ -68,6 +74,13 @@ class MissionRunner(object):
         self.region_pub = rospy.Publisher('/pegasus/region_selected', PolygonStamped, queue_size=1, latch=True)
         rospy.Subscriber('/pegasus/region', PolygonStamped, self.on_region_echo, queue_size=1)
         rospy.Subscriber('/pegasus/mission/state', String, self.on_state, queue_size=20)
+        if ready_topic:
+            rospy.Subscriber(ready_topic, Bool, self.on_ready, queue_size=1)
+
+    def on_ready(self, msg):
+        with self._condition:
+            self._ready = bool(msg.data)
+            self._condition.notify_all()
 
     def on_region_echo(self, msg):
         points = [(round(p.x, 3), round(p.y, 3)) for p in msg.polygon.points]
@@ -98,6 +111,11 @@ class MissionRunner(object):
 
     def run(self):
         """Fly one mission; returns (success, report dict)."""
+        if self.ready_topic:
+            rospy.loginfo('pegasus_mission: waiting for %s', self.ready_topic)
+            if not self.wait_for(lambda: self._ready, self.ready_timeout):
+                return False, {'result': 'failed', 'reason': '%s not ready within %.0f s'
+                               % (self.ready_topic, self.ready_timeout)}
         stamp = rospy.Time.now()
         if self.origin_pub is not None:
             origin = PoseStamped()
@@ -181,7 +199,9 @@ def main():
                            origin_topic=rospy.get_param('~origin_topic', '/local_xy_origin'),
                            publish_origin=bool(rospy.get_param('~publish_origin', True)),
                            start_service=rospy.get_param('~start_service', 'start_mission'),
-                           mission_timeout=float(rospy.get_param('~mission_timeout', 900.0)))
+                           mission_timeout=float(rospy.get_param('~mission_timeout', 900.0)),
+                           ready_topic=rospy.get_param('~ready_topic', ''),
+                           ready_timeout=float(rospy.get_param('~ready_timeout', 120.0)))
     try:
         success, report = runner.run()
     except (rospy.ROSException, rospy.ServiceException) as exc:
