@@ -8,9 +8,10 @@ import io
 import json
 import math
 import os
-import warnings
 
 import yaml
+
+from pegasus_ros.motion.geo import GeoError, MapFrame
 
 from .geometry import PlanningError
 
@@ -24,38 +25,26 @@ class Region(object):
         self.source = source
 
 
-class LocalProjection(object):
-    """lon/lat <-> pegasus_map metres: UTM of the origin's zone, relative to the origin."""
+class LocalProjection(MapFrame):
+    """lon/lat <-> pegasus_map metres: the controller's map frame (UTM of the origin's zone, relative to the
+    origin), with the (longitude, latitude) argument order of GeoJSON."""
 
     def __init__(self, latitude, longitude):
-        if not (math.isfinite(latitude) and math.isfinite(longitude) and -80.0 <= latitude <= 84.0
-                and -180.0 <= longitude <= 180.0):
-            raise PlanningError('origin latitude %r, longitude %r is not a UTM position' % (latitude, longitude))
-        pyproj = _pyproj()
-        zone = min(60, int(math.floor((longitude + 180.0) / 6.0)) + 1)
-        epsg = (32700 if latitude < 0 else 32600) + zone
-        self.zone = '%d%s' % (zone, 'S' if latitude < 0 else 'N')
-        self._forward = pyproj.Transformer.from_crs('EPSG:4326', 'EPSG:%d' % epsg, always_xy=True)
-        self._inverse = pyproj.Transformer.from_crs('EPSG:%d' % epsg, 'EPSG:4326', always_xy=True)
-        self.easting0, self.northing0 = self._forward.transform(longitude, latitude)
+        try:
+            super(LocalProjection, self).__init__(latitude, longitude)
+        except GeoError as exc:
+            raise PlanningError('origin: %s' % exc)
 
     def to_local(self, longitude, latitude):
-        e, n = self._forward.transform(longitude, latitude)
-        return e - self.easting0, n - self.northing0
+        try:
+            return self.to_map(latitude, longitude)
+        except GeoError as exc:
+            raise PlanningError(str(exc))
 
     def to_geographic(self, x, y):
         """(longitude, latitude) of a pegasus_map point."""
-        return self._inverse.transform(x + self.easting0, y + self.northing0)
-
-
-def _pyproj():
-    # Debian's pyproj in a virtualenv looks for proj.db under the venv's prefix; the system's copy is the one.
-    if 'PROJ_DATA' not in os.environ and 'PROJ_LIB' not in os.environ and os.path.isfile('/usr/share/proj/proj.db'):
-        os.environ['PROJ_DATA'] = '/usr/share/proj'
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')
-        import pyproj
-    return pyproj
+        latitude, longitude = self.to_lat_lon(x, y)
+        return longitude, latitude
 
 
 def parse_origin(value):
