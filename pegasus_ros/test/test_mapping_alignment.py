@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pegasus_ros.mapping import alignment
-from pegasus_ros.mapping.pairs import gps_near_pairs, median_spacing
+from pegasus_ros.mapping.pairs import gps_near_pairs
 
 
 def random_rotation(rng):
@@ -140,13 +140,13 @@ def test_composed_similarity():
 def test_gps_near_pairs_keep_neighbours_only():
     xs, ys = np.meshgrid(np.arange(6) * 10.0, np.arange(5) * 12.0)
     positions = np.column_stack([xs.ravel(), ys.ravel()])
-    assert median_spacing(positions) == pytest.approx(10.0)
     pairs = gps_near_pairs(positions, neighbours=8)
     assert pairs == sorted(set(pairs)) and all(i < j for i, j in pairs)
     n = len(positions)
     assert len(pairs) < n * (n - 1) // 2
-    distances = [np.linalg.norm(positions[i] - positions[j]) for i, j in pairs]
-    assert max(distances) <= 50.0
+    capped = gps_near_pairs(positions, neighbours=8, max_distance=15.0)
+    assert set(capped) < set(pairs)
+    assert max(np.linalg.norm(positions[i] - positions[j]) for i, j in capped) <= 15.0
     # every image is paired with its nearest neighbours
     for i in range(n):
         nearest = np.argsort(np.linalg.norm(positions - positions[i], axis=1))[1:4]
@@ -154,4 +154,8 @@ def test_gps_near_pairs_keep_neighbours_only():
             assert (min(i, j), max(i, j)) in pairs
     far = gps_near_pairs(np.array([[0.0, 0.0], [5.0, 0.0], [500.0, 0.0]]), neighbours=5, max_distance=20.0)
     assert far == [(0, 1)]
+    # a folder of two missions over the same grid: each viewpoint has a twin, and still its neighbours
+    twins = np.vstack([positions, positions + 0.3])
+    paired = gps_near_pairs(twins, neighbours=8)
+    assert (0, n) in paired and (0, 1) in paired and (0, 6) in paired
     assert gps_near_pairs(np.zeros((1, 2))) == []

@@ -35,13 +35,14 @@ def parser():
     s.add_argument('--max-features', type=int, default=4096, help='SIFT features per image (4096)')
     s.add_argument('--neighbours', type=int, default=15, help='images matched with each image, by GPS (15)')
     s.add_argument('--max-pair-distance', type=float, default=None,
-                   help='m; pairs further apart by GPS are not matched (default 5 x the median spacing)')
+                   help='m; pairs further apart by GPS are not matched (default: no limit)')
     s.add_argument('--gps-threshold', type=float, default=4.0,
                    help='m; GPS positions further than this from the fit are outliers (4)')
     s.add_argument('--level', choices=['ground', 'cameras'], default='ground',
                    help='vertical from the ground plane of the points (default) or the cameras\' mean view')
     s.add_argument('--intrinsics', choices=['auto', 'fixed', 'refine'], default='auto',
-                   help='keep the focal length fixed, refine it, or refine only on sites with relief (auto)')
+                   help='fixed, refine, or auto: refine only a focal length from the EXIF and only on sites '
+                        'with relief (a calibration file\'s stays fixed)')
     s.add_argument('--gsd', type=float, default=None, help='orthophoto m/px (default: the images\' own)')
     s.add_argument('--origin', default=None, metavar='LAT,LON,ALT',
                    help='origin of the ENU frame (default: the mean GPS position)')

@@ -4,7 +4,9 @@
   are altitudes above mean sea level as the images' EXIF gives them; they are used as if they were ellipsoid
   heights, which shifts every point by the same geoid separation (constant to millimetres over a survey) and
   leaves the local geometry unchanged. Up is the local vertical: what a levelled fit keeps vertical.
-- ``utm_epsg``: the WGS 84 / UTM zone of a longitude and latitude (EPSG 326zz north, 327zz south).
+- ``utm_epsg``: the WGS 84 / UTM zone of a longitude and latitude (EPSG 326zz north, 327zz south), the zone
+  the controller's ``pegasus_map`` uses. The ENU frame is not ``pegasus_map`` (UTM minus the origin, turned by
+  the meridian convergence from true north): the levelled fit needs the true local vertical and north.
 - ``enu_to_utm_affine``: the affine map ENU (x, y) -> UTM (E, N) of a survey-sized area (fitted to PROJ on a
   grid; its residual, micrometres over a kilometre, is returned) so rasters can be laid out on the UTM grid.
 """
@@ -18,6 +20,8 @@ if not (os.environ.get('PROJ_DATA') or os.environ.get('PROJ_LIB')) and os.path.i
 import numpy as np  # noqa: E402
 from pyproj import CRS, Transformer  # noqa: E402
 
+from pegasus_ros.motion.geo import utm_zone  # noqa: E402
+
 
 class GeoError(ValueError):
     """A coordinate that cannot be used (out of range, not finite)."""
@@ -30,10 +34,10 @@ def check_geodetic(lat, lon, alt=0.0):
 
 
 def utm_epsg(lat, lon):
-    """EPSG code of the WGS 84 / UTM zone containing (lat, lon) (the plain 6-degree zones)."""
+    """EPSG code of the WGS 84 / UTM zone containing (lat, lon): the zone of ``pegasus_map`` (the
+    controller's :class:`pegasus_ros.motion.geo.MapFrame`), so the map's UTM is the mission's."""
     check_geodetic(lat, lon)
-    zone = int(math.floor((float(lon) + 180.0) / 6.0)) % 60 + 1
-    return (32600 if lat >= 0 else 32700) + zone
+    return (32600 if lat >= 0 else 32700) + utm_zone(float(lon))
 
 
 class LocalFrame(object):

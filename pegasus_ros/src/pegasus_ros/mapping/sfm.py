@@ -6,9 +6,11 @@ Stages (each timed in the report, each shown by the progress reporter):
 2. matching: only pairs of images near each other by GPS (:mod:`.pairs`), with geometric verification;
 3. mapping: COLMAP's incremental mapper (default) or the global mapper (GLOMAP), intrinsics fixed;
 4. alignment: the largest model taken onto the GPS positions (ENU about the map origin) by the levelled
-   robust similarity of :mod:`.alignment`; with ``intrinsics='auto'`` a site with relief (heights spread over
-   more than ``relief_ratio`` of the flight height) gets a final bundle adjustment that refines the focal
-   length, then is aligned again (on flat sites focal length and height cannot be told apart);
+   robust similarity of :mod:`.alignment`; with ``intrinsics='auto'`` the focal length stays as given when it
+   comes from a calibration file, and one from the EXIF (FocalLengthIn35mmFilm is rounded to a millimetre) is
+   refined by a final bundle adjustment only on a site with relief (heights spread over more than
+   ``relief_ratio`` of the flight height: on flat sites focal length and height cannot be told apart), after
+   which the model is aligned again;
 5. outputs: the point cloud (PLY, UTM + altitude), camera positions (CSV, GeoJSON), the surface model and the
    orthophoto (GeoTIFF, UTM), the aligned COLMAP model (``sparse/``) and ``map_report.json``.
 
@@ -42,10 +44,10 @@ SfmOptions = collections.namedtuple('SfmOptions', [
     'max_features',       # SIFT features per image
     'first_octave',       # SIFT first octave: 0 (COLMAP's -1 upsamples first: 2-3 x the features, 5 x slower)
     'neighbours',         # images matched with each image (GPS nearest)
-    'max_pair_distance',  # m; None: 5 x the median GPS spacing
+    'max_pair_distance',  # m; None: no limit (the nearest ``neighbours`` only)
     'gps_threshold',      # m, horizontal residual of an inlier GPS position in the alignment
     'level',              # 'ground' (plane of the sparse points) or 'cameras' (mean viewing direction)
-    'intrinsics',         # 'auto', 'fixed' or 'refine'
+    'intrinsics',         # 'auto' (refine an EXIF focal length on sites with relief), 'fixed' or 'refine'
     'relief_ratio',       # auto: refine the focal length when the relief exceeds this fraction of the height
     'gsd',                # orthophoto m/px; None: the images' median ground sampling distance
     'max_ortho_pixels',   # the orthophoto's pixel size grows if it would exceed this
@@ -259,7 +261,8 @@ class SfmEngine(object):
         self._transform(pycolmap, model, fit.transform)
         refined = False
         relief = self._relief(model, reg_images)
-        if options.intrinsics == 'refine' or (options.intrinsics == 'auto'
+        from_exif = any(r.intrinsics.source.startswith('EXIF') for r in records)
+        if options.intrinsics == 'refine' or (options.intrinsics == 'auto' and from_exif
                                               and relief['relief_ratio'] > options.relief_ratio):
             self.log('refining the focal length (relief %.2f of the flight height)' % relief['relief_ratio'])
             ba = pycolmap.BundleAdjustmentOptions()

@@ -143,6 +143,9 @@ def rectify_folder(rectifier, in_dir, out_dir, agent, calibration, roi, jpeg_qua
         except (rectify.RectifyError, OSError) as exc:
             report.fail(name, exc)
             rectifier.rospy.logerr('pegasus_image_rectify: %s failed: %s', name, exc)
+        except Exception as exc:  # e.g. CvBridgeError: still reported, and the other images go on
+            report.fail(name, '%s: %s' % (type(exc).__name__, exc))
+            rectifier.rospy.logerr('pegasus_image_rectify: %s failed: %s: %s', name, type(exc).__name__, exc)
     return report, rectified_camera
 
 
