@@ -17,6 +17,7 @@ mkdir -p "$OUT"
 PORT=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export ROS_MASTER_URI=http://127.0.0.1:$PORT
 export ROS_LOG_DIR=$OUT/logs
+ORIGIN=14.081104,100.612743,7.0  # the thesis origin, as launch/mission_sim.launch defaults it
 
 # The traffic goes through the ns-3 mesh emulator when ns-3 is installed (as the thesis' simulation), else
 # straight between the nodes; network:=direct|ns3 on the command line decides instead.
@@ -35,7 +36,8 @@ echo "[pegasus mission] 3 simulated drones over pegasus_ros/config/sample_region
 status=0
 roslaunch -p "$PORT" "$ROOT/launch/mission_sim.launch" output_dir:="$OUT" "${network[@]}" "$@" || status=$?
 if [ -f "$OUT/mission_report.json" ]; then
-  python3 - "$OUT/mission_report.json" <<'PY'
+  status=0
+  python3 - "$OUT/mission_report.json" <<'PY' || status=$?
 import json, sys
 report = json.load(open(sys.argv[1]))
 print('[pegasus mission] result: %s: %s' % (report.get('result'), report.get('reason')))
@@ -46,7 +48,24 @@ for name, agent in (report.get('agents') or {}).items():
 print('[pegasus mission] %d images in %s' % (len(report.get('images', [])), report.get('image_dir')))
 sys.exit(0 if report.get('result') == 'completed' else 1)
 PY
-  status=$?
+  # The map (thesis 3.3.5): structure from motion on the mission's images, after the flight (PEGASUS_MAP=0 skips).
+  if [ $status = 0 ] && [ "${PEGASUS_MAP:-1}" != 0 ]; then
+    echo "[pegasus mission] building the map from $OUT/images (pegasus_map_builder, sfm engine)"
+    if rosrun pegasus_ros pegasus_map_builder.py "$OUT/images" --out "$OUT/map" \
+         --camera-file "$ROOT/calibration/sim_camera.yaml" --origin "$ORIGIN" > "$OUT/logs/map_builder.log" 2>&1
+    then
+      python3 - "$OUT/map/map_report.json" <<'PY' || true
+import json, sys
+r = json.load(open(sys.argv[1]))
+keys = ('images_registered', 'images_total', 'points', 'mean_reprojection_error_px', 'ground_sampling_distance_m')
+print('[pegasus mission] map: ' + ', '.join('%s %s' % (k, r.get(k)) for k in keys if k in r))
+PY
+      echo "[pegasus mission] map outputs (orthophoto GeoTIFF, point cloud, cameras) in $OUT/map"
+    else
+      echo "[pegasus mission] map building failed: see $OUT/logs/map_builder.log" >&2
+      status=1
+    fi
+  fi
 else
   echo "[pegasus mission] no mission report was written: see $OUT/logs" >&2
   status=1
