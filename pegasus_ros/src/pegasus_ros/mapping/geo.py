@@ -11,11 +11,10 @@
   grid; its residual, micrometres over a kilometre, is returned) so rasters can be laid out on the UTM grid.
 """
 import math
-import os
 
-if not (os.environ.get('PROJ_DATA') or os.environ.get('PROJ_LIB')) and os.path.isfile('/usr/share/proj/proj.db'):
-    # pyproj looks for its data under sys.prefix, which is the virtualenv's: point it at Debian's proj-data.
-    os.environ['PROJ_DATA'] = '/usr/share/proj'
+from pegasus_uav_ros.proj_data import use_system_proj_data
+
+use_system_proj_data()
 
 import numpy as np  # noqa: E402
 from pyproj import CRS, Transformer  # noqa: E402

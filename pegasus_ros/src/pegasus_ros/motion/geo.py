@@ -5,11 +5,10 @@ UTM grid of the origin's zone, which is turned by the meridian convergence (a fr
 true east/north.
 """
 import math
-import os
 
-if not (os.environ.get('PROJ_DATA') or os.environ.get('PROJ_LIB')) and os.path.isfile('/usr/share/proj/proj.db'):
-    # pyproj looks for its data under sys.prefix, which is the virtualenv's: point it at Debian's proj-data
-    os.environ['PROJ_DATA'] = '/usr/share/proj'
+from pegasus_uav_ros.proj_data import use_system_proj_data
+
+use_system_proj_data()
 
 import pyproj  # noqa: E402
 

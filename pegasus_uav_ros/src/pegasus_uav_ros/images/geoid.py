@@ -8,8 +8,7 @@ grid is available, a fixed, documented separation (a node parameter, 0 by defaul
 import math
 import os
 
-#: Where Debian (and most Unix builds) install PROJ's data; pyproj in a virtualenv does not look there.
-SYSTEM_PROJ_DATA_DIRS = ('/usr/share/proj', '/usr/local/share/proj')
+from pegasus_uav_ros.proj_data import SYSTEM_PROJ_DATA_DIRS
 
 #: The PROJ grid of each supported geoid model (its values are the separation N in metres).
 GEOID_GRIDS = {'egm96': 'egm96_15.gtx', 'egm2008': 'us_nga_egm08_25.tif'}
