@@ -124,6 +124,55 @@ def parse_camera_files(specs):
     return cameras
 
 
+class ImageRejected(MapInputError):
+    """One image the map cannot use; ``reason`` is a short key (:data:`REJECT_REASONS`), the message says why."""
+
+    def __init__(self, reason, message):
+        MapInputError.__init__(self, message)
+        self.reason = reason
+
+
+#: The reasons :func:`read_image_record` rejects an image for.
+REJECT_REASONS = ('unreadable', 'corrupt_jpeg', 'bad_exif', 'no_geotag', 'camera_mismatch', 'no_focal_length')
+
+
+def read_image_record(path, camera_files=None, rectified=True, data=None):
+    """The :class:`ImageRecord` of one JPEG (``data``: its bytes, if already read); :class:`ImageRejected`
+    with the reason otherwise. ``camera_files``: as :func:`parse_camera_files` returns."""
+    name = os.path.basename(path)
+    if data is None:
+        try:
+            with open(path, 'rb') as stream:
+                data = stream.read()
+        except OSError as exc:
+            raise ImageRejected('unreadable', 'cannot read %s: %s' % (path, exc))
+    try:
+        width, height = _jpeg_size(data, path)
+    except MapInputError as exc:
+        raise ImageRejected('corrupt_jpeg', str(exc))
+    try:
+        tag = read_geotag(data)
+        exif = piexif.load(data)
+    except (ExifError, ValueError) as exc:
+        raise ImageRejected('bad_exif', '%s: %s' % (path, exc))
+    if tag is None or tag.altitude_msl is None:
+        raise ImageRejected('no_geotag', '%s has no GPS position (latitude, longitude, altitude) in its EXIF'
+                            % path)
+    cameras = camera_files or {}
+    calibration = cameras.get(namespace_of(name), cameras.get(None))
+    if calibration is not None:
+        try:
+            intrinsics = calibration_intrinsics(calibration[0], width, height, rectified, calibration[1])
+        except MapInputError as exc:
+            raise ImageRejected('camera_mismatch', str(exc))
+    else:
+        intrinsics = exif_intrinsics(exif, width, height)
+    if intrinsics is None:
+        raise ImageRejected('no_focal_length', '%s: no focal length (no camera file, no EXIF focal length)' % path)
+    return ImageRecord(name, path, tag.latitude, tag.longitude, tag.altitude_msl, tag.heading_deg, width, height,
+                       intrinsics)
+
+
 def scan_images(folder, camera_files=None, rectified=True, require_gps=True):
     """The :class:`ImageRecord` of every JPEG in ``folder`` (sorted by name).
 
@@ -134,34 +183,17 @@ def scan_images(folder, camera_files=None, rectified=True, require_gps=True):
     names = sorted(n for n in os.listdir(folder) if n.endswith(JPEG_SUFFIXES) and not n.startswith('.'))
     if not names:
         raise MapInputError('image folder %s holds no JPEG images (*.jpg, *.jpeg)' % folder)
-    cameras = camera_files or {}
     records, without_gps, without_focal = [], [], []
     for name in names:
-        path = os.path.join(folder, name)
         try:
-            with open(path, 'rb') as stream:
-                data = stream.read()
-        except OSError as exc:
-            raise MapInputError('cannot read %s: %s' % (path, exc))
-        width, height = _jpeg_size(data, path)
-        try:
-            tag = read_geotag(data)
-            exif = piexif.load(data)
-        except (ExifError, ValueError) as exc:
-            raise MapInputError('%s: %s' % (path, exc))
-        if tag is None or tag.altitude_msl is None:
-            without_gps.append(name)
-            continue
-        calibration = cameras.get(namespace_of(name), cameras.get(None))
-        if calibration is not None:
-            intrinsics = calibration_intrinsics(calibration[0], width, height, rectified, calibration[1])
-        else:
-            intrinsics = exif_intrinsics(exif, width, height)
-        if intrinsics is None:
-            without_focal.append(name)
-            continue
-        records.append(ImageRecord(name, path, tag.latitude, tag.longitude, tag.altitude_msl, tag.heading_deg,
-                                   width, height, intrinsics))
+            records.append(read_image_record(os.path.join(folder, name), camera_files, rectified))
+        except ImageRejected as exc:
+            if exc.reason == 'no_geotag':
+                without_gps.append(name)
+            elif exc.reason == 'no_focal_length':
+                without_focal.append(name)
+            else:
+                raise
     if without_gps and require_gps:
         raise MapInputError('%d of %d images have no GPS position (latitude, longitude, altitude) in their EXIF: %s'
                             % (len(without_gps), len(names), ', '.join(without_gps[:10])
