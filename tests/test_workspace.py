@@ -22,7 +22,7 @@ SIMULATORS = {
                                      'pegasus_ros.console.launch_args'],
 }
 # GCS layers that work without flying: they must not import the motion layer.
-GROUND_LAYERS = ['pegasus_ros.planning', 'pegasus_ros.images', 'pegasus_ros.mapping']
+GROUND_LAYERS = ['pegasus_ros.planning', 'pegasus_ros.images', 'pegasus_ros.mapping', 'pegasus_ros.live_map']
 # Layers that are pure logic: they must not import rospy (they are unit-tested without a roscore).
 PURE = [
     'pegasus_uav_ros/src/pegasus_uav_ros/protocol',
@@ -34,6 +34,7 @@ PURE = [
     'pegasus_uav_ros/src/pegasus_uav_ros/images',
     'pegasus_ros/src/pegasus_ros/images',
     'pegasus_ros/src/pegasus_ros/mapping',
+    'pegasus_ros/src/pegasus_ros/live_map',
     'pegasus_ros/src/pegasus_ros/network',
     'pegasus_uav_ros/src/pegasus_uav_ros/fleet',
     'pegasus_ros/src/pegasus_ros/px4',

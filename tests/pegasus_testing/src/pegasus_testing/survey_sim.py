@@ -5,6 +5,7 @@ flown by several drones (drone i at ``height + 2 i``, as the controller staggers
 ``<ns>-<i>.jpeg`` with the EXIF of the drone's image publisher (GPS from the true pose plus seeded noise,
 through pyproj) and returns the ground truth (true camera positions and orientations in the world frame).
 """
+import csv
 import math
 import os
 
@@ -106,3 +107,85 @@ def ground_check_points(scene, bounds, count=30, seed=5, margin=2.0):
         if float(scene.height_at(x, y)) == scene.ground_height and np.all(near == scene.ground_height):
             found.append((float(x), float(y), scene.ground_height))
     return np.array(found)
+
+
+def truth_utm(world, frame, enu):
+    """UTM easting, northing and AMSL altitude of true world-frame points."""
+    out = []
+    for p in np.asarray(enu, float).reshape(-1, 3):
+        lat, lon, h = world.geodetic_from_enu(p)
+        e, n = frame.utm_from_geodetic(lat, lon)
+        out.append((float(e), float(n), h - world.geoid.separation(lat, lon)))
+    return np.array(out)
+
+
+def camera_errors(out_dir, truth, world, frame):
+    """(estimated, GPS) error statistics of the registered cameras of a map's cameras.csv against the truth."""
+    rows = {r['name']: r for r in csv.DictReader(open(os.path.join(out_dir, 'cameras.csv')))}
+    names = [t['name'] for t in truth if rows[t['name']]['registered'] == 'true']
+    estimated = np.array([[float(rows[n][k]) for k in ('easting', 'northing', 'altitude')] for n in names])
+    gps = np.array([[float(rows[n][k]) for k in ('gps_easting', 'gps_northing', 'gps_altitude')] for n in names])
+    true = truth_utm(world, frame, [t['position'] for t in truth if t['name'] in names])
+    d, g = estimated - true, gps - true
+
+    def stats(e):
+        return {'rms_3d_m': float(np.sqrt(np.mean((e ** 2).sum(1)))),
+                'rms_horizontal_m': float(np.sqrt(np.mean((e[:, :2] ** 2).sum(1)))),
+                'rms_vertical_m': float(np.sqrt(np.mean(e[:, 2] ** 2))),
+                'max_3d_m': float(np.max(np.linalg.norm(e, axis=1)))}
+    return stats(d), stats(g)
+
+
+def orthophoto_errors(out_dir, scene, world, frame, bounds_world, count=30, half=3.0, search=3.0,
+                      name='orthophoto.tif'):
+    """Offsets (m) of true ground patches (``count`` of :func:`ground_check_points`) found by normalised
+    cross-correlation in the GeoTIFF ``name`` of ``out_dir`` (an orthophoto or a mosaic, RGBA on the UTM grid of
+    ``frame``); points it does not cover are left out. Returns {'points', 'matched', 'median_m', 'rms_m',
+    'max_m'}."""
+    import rasterio
+    with rasterio.open(os.path.join(out_dir, name)) as src:
+        rgba = src.read()
+        transform = src.transform
+    gsd = transform.a
+    ortho = cv2.cvtColor(np.ascontiguousarray(np.moveaxis(rgba[:3], 0, -1)), cv2.COLOR_RGB2GRAY)
+    alpha = rgba[3]
+    points = ground_check_points(scene, bounds_world, count)
+    errors, found = [], 0
+    for x, y, z in points:
+        truth_img, _ = scene.orthophoto(x - half, y - half, x + half, y + half, gsd)
+        template = cv2.cvtColor(truth_img, cv2.COLOR_BGR2GRAY)
+        th, tw = template.shape
+        # the template's centre: its pixel (c, r) is centred at (x - half + (c + 0.5) gsd, y + half - (r + 0.5) gsd)
+        x_c, y_c = x - half + 0.5 * tw * gsd, y + half - 0.5 * th * gsd
+        e, n, _ = truth_utm(world, frame, [(x_c, y_c, z)])[0]
+        col = (e - transform.c) / gsd - 0.5
+        row = (transform.f - n) / gsd - 0.5
+        r = int(round((half + search) / gsd))
+        c0, r0 = int(round(col)) - r, int(round(row)) - r
+        c1, r1 = c0 + 2 * r + 1, r0 + 2 * r + 1
+        if c0 < 0 or r0 < 0 or c1 > ortho.shape[1] or r1 > ortho.shape[0] or alpha[r0:r1, c0:c1].min() == 0:
+            continue
+        window = ortho[r0:r1, c0:c1]
+        score = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
+        _, peak, _, (pc, pr) = cv2.minMaxLoc(score)
+        if peak < 0.5:
+            errors.append(float('inf'))
+            continue
+        found += 1
+
+        def refine(values, k):
+            if 0 < k < len(values) - 1:
+                a, b, c = values[k - 1], values[k], values[k + 1]
+                denominator = a - 2 * b + c
+                return k + (0.5 * (a - c) / denominator if denominator != 0 else 0.0)
+            return float(k)
+        fc, fr = refine(score[pr, :], pc), refine(score[:, pc], pr)
+        match_col = c0 + fc + 0.5 * (tw - 1)
+        match_row = r0 + fr + 0.5 * (th - 1)
+        errors.append(gsd * math.hypot(match_col - col, match_row - row))
+    errors = np.array(errors)
+    finite = errors[np.isfinite(errors)]
+    return {'points': int(len(errors)), 'matched': int(found),
+            'median_m': float(np.median(finite)) if len(finite) else float('nan'),
+            'rms_m': float(np.sqrt(np.mean(finite ** 2))) if len(finite) else float('nan'),
+            'max_m': float(np.max(finite)) if len(finite) else float('nan')}
