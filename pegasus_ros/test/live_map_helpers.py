@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from pegasus_ros.live_map import mosaic
+from pegasus_ros.live_map.cli import lower_priority
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SIM_CAMERA = os.path.join(ROOT, 'pegasus_uav_ros', 'calibration', 'sim_camera.yaml')
@@ -18,6 +19,7 @@ def feed(live, paths, interval=0.3):
     stop = threading.Event()
 
     def work():
+        lower_priority(live.config.worker_nice)
         while not stop.is_set():
             if not live.refine_step():
                 stop.wait(0.05)

@@ -108,7 +108,17 @@ class FolderWatcher(object):
         return [path for _, _, path in sorted(ready)]
 
 
+def lower_priority(niceness):
+    """Make the calling thread (and the threads it starts, e.g. pycolmap's) ``niceness`` nicer (Linux: per
+    thread)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), os.getpriority(os.PRIO_PROCESS, 0) + niceness)
+    except (AttributeError, OSError):
+        pass
+
+
 def _worker(live, stop, poll_s):
+    lower_priority(live.config.worker_nice)
     while not stop.is_set():
         if not live.refine_step():
             stop.wait(poll_s)

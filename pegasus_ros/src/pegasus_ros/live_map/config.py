@@ -30,12 +30,13 @@ class LiveMapConfig(object):
     tie_outlier_m: float = 0.5             # tie points disagreeing by more are dropped (wrong match, relief)
     adjust_period_s: float = 5.0           # the whole mosaic is re-adjusted and redrawn at most this often
     # refined map (incremental structure from motion)
-    refine: bool = False                   # run incremental structure from motion in refine_step()
+    refine: bool = True                    # run incremental structure from motion in refine_step()
     refine_period_s: float = 10.0          # the refined orthophoto/DSM is refreshed at most this often
     neighbour_radius_m: float = 40.0       # images closer than this by GPS are matched
-    sfm_neighbours: int = 15               # ... but at most this many per image (the builder's default)
-    max_features: int = 4096               # SIFT features per image (the builder's default)
-    threads: int = 1                       # threads of feature extraction/matching/mapping (the flight runs too)
+    sfm_neighbours: int = 10               # ... but at most this many earlier images per image
+    max_features: int = 2048               # SIFT features per image (the builder: 4096; a quarter of the matching)
+    threads: int = 2                       # threads of feature extraction/matching/mapping during the flight
+    worker_nice: int = 10                  # the refine worker's niceness: the flight's processes come first
     # coverage feedback
     viewpoint_match_m: float = 5.0         # an image belongs to the planned viewpoint within this distance
     # --watch

@@ -128,6 +128,7 @@ class LiveMap(object):
         self.refined_updated = None
         self.registered = set()
         self.finished = None
+        self.final_report = None
         self.incremental = None
         self._weights = {}
         if origin is not None:
@@ -234,6 +235,8 @@ class LiveMap(object):
             self.ties.extend((state.index,) + tie[1:] for tie in state.pending_ties)
             state.pending_ties = []
             self.mosaic_dirty = True
+            if self.incremental is not None:
+                self.incremental.enqueue(record)
         self.write_mosaic(force=False)
         return Outcome(name, True, '')
 
@@ -400,6 +403,15 @@ class LiveMap(object):
             self.mosaic_dirty = True
         self.write_mosaic(force=True)
 
+    def refined(self, registered, when):
+        """Called by the incremental structure from motion when the refined map on disk was refreshed."""
+        with self._lock:
+            self.registered = set(registered)
+            self.refined_updated = when
+            for s in self.images:
+                if s.refined is None and s.name in self.registered:
+                    s.refined = when
+
     # --- feedback -----------------------------------------------------------------------------------------
 
     def status(self):
@@ -466,6 +478,8 @@ class LiveMap(object):
         """The final map into out_dir (the builder's outputs) from the state already built; returns the report
         (also ``map_report.json``), with 'error' when no map could be built."""
         with self._lock:
+            if self.final_report is not None:
+                return self.final_report
             if self.finished is None:
                 self.finished = time.time()
             accepted = [s.record for s in self.images]
@@ -483,7 +497,7 @@ class LiveMap(object):
                     report = self.incremental.finish(accepted)
                 else:
                     report = self._offline_build(accepted)
-            except (sfm.SfmError, images.MapInputError) as exc:
+            except (sfm.SfmError, images.MapInputError, ValueError, RuntimeError) as exc:
                 error = str(exc)
         if report is None:
             report = {'engine': 'live', 'images_total': len(accepted), 'images_registered': 0, 'error': error}
@@ -497,6 +511,7 @@ class LiveMap(object):
         report['live_map'] = self.status()
         report['peak_rss_mib'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         atomic_write(os.path.join(self.out_dir, 'map_report.json'), outputs.report_json(report))
+        self.final_report = report
         return report
 
     def sfm_options(self, threads=None):

@@ -119,6 +119,57 @@ def _viewing_direction(image):
     return np.asarray(image.viewing_direction(), float)
 
 
+def write_cameras(pycolmap, database, intrinsics_list):
+    """{intrinsics: camera id} of cameras written to the COLMAP database (the focal length given, never
+    guessed)."""
+    db = pycolmap.Database.open(database)
+    try:
+        return {key: db.write_camera(colmap_camera(pycolmap, key)) for key in intrinsics_list}
+    finally:
+        db.close()
+
+
+def extract_features(pycolmap, database, images_dir, names, camera_id, options, threads):
+    """SIFT features of the images ``names`` (relative to ``images_dir``) of one camera into the database."""
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.num_threads = int(threads)
+    extraction.sift.max_num_features = int(options.max_features)
+    extraction.sift.first_octave = int(options.first_octave)
+    reader = pycolmap.ImageReaderOptions()
+    reader.existing_camera_id = camera_id
+    pycolmap.extract_features(database, images_dir, image_names=list(names), camera_mode=pycolmap.CameraMode.SINGLE,
+                              reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
+
+
+def match_pairs(pycolmap, database, work, name_pairs, threads):
+    """Match and geometrically verify the image pairs [(name, name), ...] (a pair list file in ``work``)."""
+    if not name_pairs:
+        return
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.num_threads = int(threads)
+    pair_file = os.path.join(work, 'pairs.txt')
+    with open(pair_file, 'w') as stream:
+        stream.write(''.join('%s %s\n' % pair for pair in name_pairs))
+    pairing = pycolmap.ImportedPairingOptions()
+    pairing.match_list_path = pair_file
+    pycolmap.match_image_pairs(database, matching_options=matching, pairing_options=pairing,
+                               device=pycolmap.Device.cpu)
+
+
+def incremental_options(pycolmap, options, threads):
+    """COLMAP's incremental mapper options of the builder: intrinsics fixed, models from 3 images."""
+    pipeline = pycolmap.IncrementalPipelineOptions()
+    pipeline.num_threads = int(threads)
+    pipeline.random_seed = int(options.seed or 0)
+    pipeline.ba_refine_focal_length = False
+    pipeline.ba_refine_principal_point = False
+    pipeline.ba_refine_extra_params = False
+    pipeline.mapper.abs_pose_refine_focal_length = False
+    pipeline.mapper.abs_pose_refine_extra_params = False
+    pipeline.min_model_size = 3
+    return pipeline
+
+
 class SfmEngine(object):
     """Builds the map of one image folder: ``run()`` returns the report (also written to the folder)."""
 
@@ -177,7 +228,6 @@ class SfmEngine(object):
         options = self.options
         database = os.path.join(work, 'database.db')
         names = [r.name for r in records]
-        index_of = {r.name: i for i, r in enumerate(records)}
         if options.seed is not None:
             pycolmap.set_random_seed(int(options.seed))
 
@@ -186,22 +236,13 @@ class SfmEngine(object):
         groups = collections.OrderedDict()
         for record in records:
             groups.setdefault(record.intrinsics, []).append(record.name)
-        db = pycolmap.Database.open(database)
-        camera_ids = {key: db.write_camera(colmap_camera(pycolmap, key)) for key in groups}
-        db.close()
-        extraction = pycolmap.FeatureExtractionOptions()
-        extraction.num_threads = self._threads()
-        extraction.sift.max_num_features = int(options.max_features)
+        camera_ids = write_cameras(pycolmap, database, list(groups))
         for key, group in groups.items():
-            reader = pycolmap.ImageReaderOptions()
-            reader.existing_camera_id = camera_ids[key]
-            extraction.sift.first_octave = int(options.first_octave)
             chunk = max(1, len(records) // 20)
             for start in range(0, len(group), chunk):
                 part = group[start:start + chunk]
-                pycolmap.extract_features(database, self.images_dir, image_names=part,
-                                          camera_mode=pycolmap.CameraMode.SINGLE, reader_options=reader,
-                                          extraction_options=extraction, device=pycolmap.Device.cpu)
+                extract_features(pycolmap, database, self.images_dir, part, camera_ids[key], options,
+                                 self._threads())
                 self.progress.advance(len(part))
 
         # 2. matching GPS-near pairs
@@ -209,18 +250,10 @@ class SfmEngine(object):
         self.progress.stage('matching', len(chosen))
         self.log('matching %d image pairs near each other by GPS (of %d possible)'
                  % (len(chosen), len(records) * (len(records) - 1) // 2))
-        matching = pycolmap.FeatureMatchingOptions()
-        matching.num_threads = self._threads()
         pair_block = max(1, len(chosen) // 20)
         for start in range(0, len(chosen), pair_block):
             block = chosen[start:start + pair_block]
-            pair_file = os.path.join(work, 'pairs.txt')
-            with open(pair_file, 'w') as stream:
-                stream.write(''.join('%s %s\n' % (names[i], names[j]) for i, j in block))
-            pairing = pycolmap.ImportedPairingOptions()
-            pairing.match_list_path = pair_file
-            pycolmap.match_image_pairs(database, matching_options=matching, pairing_options=pairing,
-                                       device=pycolmap.Device.cpu)
+            match_pairs(pycolmap, database, work, [(names[i], names[j]) for i, j in block], self._threads())
             self.progress.advance(len(block))
 
         # 3. mapping, intrinsics fixed
@@ -236,17 +269,16 @@ class SfmEngine(object):
             pipeline.mapper.bundle_adjustment.refine_extra_params = False
             models = pycolmap.global_mapping(database, self.images_dir, sparse, options=pipeline)
         else:
-            pipeline = pycolmap.IncrementalPipelineOptions()
-            pipeline.num_threads = self._threads()
-            pipeline.random_seed = int(options.seed or 0)
-            pipeline.ba_refine_focal_length = False
-            pipeline.ba_refine_principal_point = False
-            pipeline.ba_refine_extra_params = False
-            pipeline.mapper.abs_pose_refine_focal_length = False
-            pipeline.mapper.abs_pose_refine_extra_params = False
-            pipeline.min_model_size = 3
+            pipeline = incremental_options(pycolmap, options, self._threads())
             models = pycolmap.incremental_mapping(database, self.images_dir, sparse, options=pipeline,
                                                   next_image_callback=lambda: self.progress.advance())
+        return self.map_from_models(pycolmap, models, records, frame, gps, len(chosen))
+
+    def map_from_models(self, pycolmap, models, records, frame, gps, pair_count):
+        """Stages 4 and 5 on the largest of ``models`` (pycolmap Reconstructions of ``records``): alignment to
+        the GPS positions ``gps`` (ENU of ``frame``) and the outputs; returns the report (without times)."""
+        options = self.options
+        index_of = {r.name: i for i, r in enumerate(records)}
         if not models:
             raise SfmError('structure from motion registered no images: too few matches between the %d images '
                            '(overlap, texture, focal length?)' % len(records))
@@ -284,7 +316,7 @@ class SfmEngine(object):
 
         # 5. outputs
         return self._write_outputs(pycolmap, model, records, frame, gps, reg_images, reg_index, fit, levelling,
-                                   relief, refined, reprojection, len(chosen), len(models))
+                                   relief, refined, reprojection, pair_count, len(models))
 
     def _align(self, model, reg_images, centres, gps):
         options = self.options
