@@ -30,7 +30,7 @@ def survey(tmp_path_factory):
 @pytest.fixture(scope='module')
 def aligned(survey):
     out = str(survey['base'] / 'aligned')
-    live = LiveMap(out, SIM_CAMERA, LiveMapConfig(), origin=THESIS_ORIGIN,
+    live = LiveMap(out, SIM_CAMERA, LiveMapConfig(refine=False), origin=THESIS_ORIGIN,
                    viewpoints=[(t['position'][0], t['position'][1]) for t in survey['truth']] + [(300.0, 300.0)])
     outcomes = feed(live, survey['paths'], interval=0.3)
     live.adjust_mosaic()
@@ -39,7 +39,7 @@ def aligned(survey):
 
 @pytest.fixture(scope='module')
 def gps_only(survey):
-    live = LiveMap(str(survey['base'] / 'gps_only'), SIM_CAMERA, LiveMapConfig(align=False), origin=THESIS_ORIGIN)
+    live = LiveMap(str(survey['base'] / 'gps_only'), SIM_CAMERA, LiveMapConfig(align=False, refine=False), origin=THESIS_ORIGIN)
     for path in survey['paths']:
         assert live.add_image(path).accepted
     live.write_mosaic()

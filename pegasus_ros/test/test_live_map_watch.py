@@ -30,7 +30,7 @@ def survey(tmp_path_factory):
 def start(watch, out, *extra):
     code = 'import sys; from pegasus_ros.live_map.cli import main; sys.exit(main())'
     return subprocess.Popen([sys.executable, '-c', code, '--watch', str(watch), '--out', str(out), '--camera-file',
-                             SIM_CAMERA, '--origin', ORIGIN, '--no-refine'] + list(extra),
+                             SIM_CAMERA, '--origin', ORIGIN] + list(extra),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
@@ -60,6 +60,7 @@ def test_done_file_finishes_the_final_map(survey, tmp_path):
     report = json.load(open(str(out / 'map_report.json')))
     assert report['images_total'] == 6 and report['images_registered'] >= 5
     assert [c['status'] for c in report['coverage']] == ['registered', 'uncovered']
+    assert report['live_sfm']['feature_extractions'] == 6          # the final map came from the live state
     for name in ('mosaic.tif', 'orthophoto.tif', 'dsm.tif', 'point_cloud.ply', 'cameras.csv', 'cameras.geojson'):
         assert os.path.getsize(str(out / name)) > 0, name
     assert sorted(os.listdir(str(watch))) == sorted(survey['names'] + ['DONE', 'notes.txt'])   # input untouched
@@ -68,7 +69,7 @@ def test_done_file_finishes_the_final_map(survey, tmp_path):
 def test_sigint_finishes_with_what_has_arrived(survey, tmp_path):
     watch, out = tmp_path / 'incoming', tmp_path / 'map'
     watch.mkdir()
-    proc = start(watch, out)
+    proc = start(watch, out, '--no-refine')
     try:
         drop(survey, watch, survey['names'][:4], interval=0.3)
         wait_until(lambda: os.path.exists(str(out / 'mosaic.tif')), 20, 'mosaic.tif written')
@@ -83,19 +84,19 @@ def test_sigint_finishes_with_what_has_arrived(survey, tmp_path):
 
 
 def test_bad_arguments_are_refused(survey, tmp_path):
-    proc = start(tmp_path / 'missing', tmp_path / 'map')
+    proc = start(tmp_path / 'missing', tmp_path / 'map', '--no-refine')
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 2 and 'does not exist' in stderr.decode()
     watch = tmp_path / 'w'
     watch.mkdir()
-    proc = start(watch, watch / 'map')
+    proc = start(watch, watch / 'map', '--no-refine')
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 2 and 'never modified' in stderr.decode()
     few = tmp_path / 'few'
     few.mkdir()
     shutil.copy(str(survey['base'] / 'images' / survey['names'][0]), str(few))
     (few / 'DONE').write_text('')
-    proc = start(few, tmp_path / 'few_map')
+    proc = start(few, tmp_path / 'few_map', '--no-refine')
     stdout, _ = proc.communicate(timeout=60)
     assert proc.returncode == 1 and 'no final map: only 1 images accepted' in stdout.decode()
     assert os.path.exists(str(tmp_path / 'few_map' / 'mosaic.tif'))

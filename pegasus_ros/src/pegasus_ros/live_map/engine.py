@@ -509,6 +509,7 @@ class LiveMap(object):
         report['skipped'] = list(self.skipped_images)
         report['coverage'] = self.coverage()
         report['live_map'] = self.status()
+        report['timeline'] = self.timeline()
         report['peak_rss_mib'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         atomic_write(os.path.join(self.out_dir, 'map_report.json'), outputs.report_json(report))
         self.final_report = report
