@@ -39,7 +39,8 @@ def aligned(survey):
 
 @pytest.fixture(scope='module')
 def gps_only(survey):
-    live = LiveMap(str(survey['base'] / 'gps_only'), SIM_CAMERA, LiveMapConfig(align=False, refine=False), origin=THESIS_ORIGIN)
+    live = LiveMap(str(survey['base'] / 'gps_only'), SIM_CAMERA, LiveMapConfig(align=False, refine=False),
+                   origin=THESIS_ORIGIN)
     for path in survey['paths']:
         assert live.add_image(path).accepted
     live.write_mosaic()

@@ -32,9 +32,10 @@ class LiveMapConfig(object):
     # refined map (incremental structure from motion)
     refine: bool = True                    # run incremental structure from motion in refine_step()
     refine_period_s: float = 10.0          # the refined orthophoto/DSM is refreshed at most this often
+    refined_gsd_m: float = 0.2             # orthophoto pixel size of the refreshes (the final map: the images')
     neighbour_radius_m: float = 40.0       # images closer than this by GPS are matched
-    sfm_neighbours: int = 10               # ... but at most this many earlier images per image
-    max_features: int = 2048               # SIFT features per image (the builder: 4096; a quarter of the matching)
+    sfm_neighbours: int = 8                # ... but at most this many earlier images per image
+    max_features: int = 1024               # SIFT features per image (the builder: 4096; matching costs ~ the square)
     threads: int = 2                       # threads of feature extraction/matching/mapping during the flight
     worker_nice: int = 10                  # the refine worker's niceness: the flight's processes come first
     # coverage feedback

@@ -515,11 +515,13 @@ class LiveMap(object):
         self.final_report = report
         return report
 
-    def sfm_options(self, threads=None):
+    def sfm_options(self, threads=None, gsd=None):
+        """The builder's options for this live map (its origin, features, neighbours; ``gsd``: orthophoto m/px,
+        None for the images' own)."""
         config = self.config
         return sfm.SfmOptions(max_features=config.max_features, neighbours=config.sfm_neighbours,
                               max_pair_distance=config.neighbour_radius_m, rectified=config.rectified,
-                              origin=self.origin, threads=threads)
+                              origin=self.origin, threads=threads, gsd=gsd)
 
     def _offline_build(self, accepted):
         """The builder on the accepted images (a folder of links to them)."""

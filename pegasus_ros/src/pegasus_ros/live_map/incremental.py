@@ -1,13 +1,16 @@
 """The refined map: structure from motion grown while the images arrive (pycolmap), with the builder's stages.
 
 Each :meth:`IncrementalSfm.step` is one bounded piece of work: a refresh (3.) when one is due, else
-1. SIFT features of the next accepted images, extracted ONCE into a database kept for the flight (the builder's
-   :func:`sfm.extract_features`, the camera of the calibration written first);
-2. matching of the next image with the earlier images near it by GPS (at most ``sfm_neighbours`` within
-   ``neighbour_radius_m``; the builder's :func:`sfm.match_pairs`, with geometric verification);
-3. every ``refine_period_s`` when images were matched since: COLMAP's incremental mapper continued from the
+1. SIFT features of the next accepted images (up to :data:`BATCH`), extracted ONCE into a database kept for the
+   flight (the builder's :func:`sfm.extract_features`, the camera of the calibration written first);
+2. matching of the next images (up to :data:`BATCH`) with the earlier images near them by GPS (at most
+   ``sfm_neighbours`` within ``neighbour_radius_m``; the builder's :func:`sfm.match_pairs`, with geometric
+   verification);
+3. every ``refine_period_s`` (or twice the last refresh's duration, so that refreshing takes at most half of the
+   worker's time) when images were matched since: COLMAP's incremental mapper continued from the
    previous reconstruction (``input_path``: the model is extended, not rebuilt), then the builder's alignment to
-   GPS and its outputs (orthophoto.tif, dsm.tif, point cloud, cameras) refreshed in the output folder.
+   GPS and its outputs (orthophoto.tif, dsm.tif, point cloud, cameras) refreshed in the output folder; the
+   orthophoto at ``refined_gsd_m`` during the flight, at the images' own resolution at the end.
 
 :meth:`IncrementalSfm.finish` does what is left (features and matches of the last images, the mapper once more
 from the last model) and returns the builder's report: nothing extracted or matched twice.
@@ -22,6 +25,10 @@ import numpy as np
 
 from pegasus_ros.mapping import sfm
 from pegasus_ros.mapping.progress import Progress
+
+#: Images taken at once by a step's feature extraction or matching (COLMAP's set-up per call is a good part of
+#: the cost; a step stays bounded).
+BATCH = 4
 
 
 class IncrementalSfm(object):
@@ -48,6 +55,7 @@ class IncrementalSfm(object):
         self.pairs = []
         self.refresh_times = []
         self.last_attempt = None
+        self.last_duration = 0.0
         self.error = None
         self.times = collections.Counter()
         self._pycolmap = None
@@ -69,14 +77,16 @@ class IncrementalSfm(object):
     def step(self):
         """One bounded piece of work; True if it did any."""
         with self._lock:
-            due = self.last_attempt is None or time.time() - self.last_attempt >= self.config.refine_period_s
+            # a refresh at most every refine_period_s, and never more than half of the worker's time
+            due = self.last_attempt is None or time.time() - self.last_attempt >= max(
+                self.config.refine_period_s, 2.0 * self.last_duration)
             if due and self.matched >= 3 and self.matched > self.mapped:
                 self._safe_map()
                 return True
-            if self._extract_next(batch=1):
+            if self._extract_next(batch=BATCH):
                 return True
             if self.matched < len(self.extracted):
-                self._match_next()
+                self._match_next(BATCH)
                 return True
             return False
 
@@ -106,18 +116,20 @@ class IncrementalSfm(object):
         self.times['features'] += time.monotonic() - started
         return True
 
-    def _match_next(self):
-        """Match image ``matched`` with the earlier images near it by GPS."""
+    def _match_next(self, batch):
+        """Match the next ``batch`` images with the earlier images near them by GPS (one matcher call)."""
         started = time.monotonic()
-        k = self.matched
         xy = np.array(self.positions)[:, :2]
-        distance = np.linalg.norm(xy[:k] - xy[k], axis=1)
-        order = [int(j) for j in np.argsort(distance, kind='stable')[:self.config.sfm_neighbours]
-                 if distance[j] <= self.config.neighbour_radius_m]
-        pairs = [(self.extracted[j].name, self.extracted[k].name) for j in order]
+        pairs = []
+        end = min(len(self.extracted), self.matched + int(batch))
+        for k in range(self.matched, end):
+            distance = np.linalg.norm(xy[:k] - xy[k], axis=1)
+            order = [int(j) for j in np.argsort(distance, kind='stable')[:self.config.sfm_neighbours]
+                     if distance[j] <= self.config.neighbour_radius_m]
+            pairs += [(self.extracted[j].name, self.extracted[k].name) for j in order]
         sfm.match_pairs(self.pycolmap(), self.database, self.work, pairs, self.config.threads)
         self.pairs.extend(pairs)
-        self.matched = k + 1
+        self.matched = end
         self.times['matching'] += time.monotonic() - started
 
     def _map(self, final):
@@ -128,7 +140,7 @@ class IncrementalSfm(object):
         records = self.extracted[:self.matched]
         gps = np.array(self.positions[:self.matched])
         threads = (os.cpu_count() or 1) if final else self.config.threads
-        options = self.live.sfm_options(threads)
+        options = self.live.sfm_options(threads, gsd=None if final else self.config.refined_gsd_m)
         output = os.path.join(self.work, 'mapper')
         shutil.rmtree(output, ignore_errors=True)
         os.makedirs(output)
@@ -160,21 +172,23 @@ class IncrementalSfm(object):
     def _safe_map(self):
         """A refresh during the flight: a failure (too few matches yet, a degenerate alignment) is kept as
         ``error`` and the next refresh tries again with more images."""
+        started = time.monotonic()
         try:
             self._map(final=False)
             self.error = None
         except (sfm.SfmError, ValueError, RuntimeError) as exc:
             self.error = '%s: %s' % (type(exc).__name__, exc)
+        self.last_duration = time.monotonic() - started
 
     def finish(self, accepted):
         """The final map from the state built: the remaining features and matches, the mapper once more from
         the last model, the builder's outputs. Returns the report."""
         started = time.monotonic()
         with self._lock:
-            while self._extract_next(batch=8):
+            while self._extract_next(batch=4 * BATCH):
                 pass
             while self.matched < len(self.extracted):
-                self._match_next()
+                self._match_next(4 * BATCH)
             report = self._map(final=True)
         report['images_dir'] = os.path.dirname(os.path.abspath(accepted[0].path)) if accepted else ''
         report['time_s'] = dict(self.times, total_after_flight=time.monotonic() - started)
