@@ -149,12 +149,18 @@ def solve_all(centres, ties, gps_sigma=2.0, shape_sigma=0.05, tie_sigma=0.1, out
 
 
 def _update_inliers(centres, ties, params, keep, outlier_m):
-    """Recompute the kept tie points under ``params``; True if any changed."""
-    changed = False
-    for m, (i, j, gi, gj) in enumerate(ties):
+    """Recompute the kept tie points under ``params`` (one limit for all: a pair of wrong matches is wrong
+    as a whole); True if any changed."""
+    residuals = []
+    for i, j, gi, gj in ties:
         ri = mosaic_apply(similarity_matrix(params[i], centres[i]), gi)
         rj = mosaic_apply(similarity_matrix(params[j], centres[j]), gj)
-        refined = _inliers(np.linalg.norm(ri - rj, axis=1), outlier_m)
+        residuals.append(np.linalg.norm(ri - rj, axis=1))
+    every = np.concatenate(residuals) if residuals else np.zeros(0)
+    limit = max(float(outlier_m), 3.0 * float(np.median(every))) if len(every) else outlier_m
+    changed = False
+    for m, r in enumerate(residuals):
+        refined = r < limit
         if refined.sum() < 4:
             refined[:] = False
         if not np.array_equal(refined, keep[m]):
