@@ -361,11 +361,12 @@ class LiveMap(object):
             return True
         return did
 
-    def _adjust_due(self):
+    def _adjust_due(self, now=False):
+        """New tie points since the last adjustment, and ``adjust_period_s`` passed (or ``now``)."""
         with self._lock:
             if not self.config.align or len(self.ties) == self.adjust_ties or len(self.images) < 3:
                 return False
-            return self.adjusted is None or time.time() - self.adjusted >= self.config.adjust_period_s
+            return now or self.adjusted is None or time.time() - self.adjusted >= self.config.adjust_period_s
 
     def adjust_mosaic(self):
         """Solve every image's correction at once from all tie points and redraw the mosaic."""
@@ -483,7 +484,7 @@ class LiveMap(object):
             if self.finished is None:
                 self.finished = time.time()
             accepted = [s.record for s in self.images]
-        if self._adjust_due():
+        if self._adjust_due(now=True):
             self.adjust_mosaic()
         self.write_mosaic(force=True)
         started = time.time()
