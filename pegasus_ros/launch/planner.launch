@@ -17,6 +17,8 @@
   <arg name="early_exit" default=""/>
   <arg name="num_directions" default="" doc="9 or 4"/>
   <arg name="max_cells" default=""/>
+  <arg name="max_memory_mb" default="" doc="refuse, up front, a problem whose planning needs more memory"/>
+  <arg name="transition_check" default="" doc="auto | any_timing | synchronous | poses"/>
   <arg name="camera_file" default="" doc="camera_calibration YAML: the cell size from its footprint"/>
   <!-- with a camera file: the overlaps of a mapping survey (the node's own default is none) -->
   <arg name="front_overlap" default="70"/>
@@ -44,6 +46,8 @@
     <param name="early_exit" value="$(arg early_exit)" if="$(eval arg('early_exit') != '')"/>
     <param name="num_directions" value="$(arg num_directions)" if="$(eval arg('num_directions') != '')"/>
     <param name="max_cells" value="$(arg max_cells)" if="$(eval arg('max_cells') != '')"/>
+    <param name="max_memory_mb" value="$(arg max_memory_mb)" if="$(eval arg('max_memory_mb') != '')"/>
+    <param name="transition_check" value="$(arg transition_check)" if="$(eval arg('transition_check') != '')"/>
     <!-- with a camera file the cell size is the camera's viewpoint spacing at the hover height -->
     <param name="camera_file" value="$(arg camera_file)" if="$(eval arg('camera_file') != '')"/>
     <param name="front_overlap" value="$(arg front_overlap)" if="$(eval arg('camera_file') != '')"/>
