@@ -56,6 +56,7 @@ BAN = 30  # ... for this many indices
 CHAIN_AFTER = 3  # indices without a new viewpoint before a held-back drone's goal gets a relay chain
 IMPROVE_PASSES = 3  # passes of the improvement over the whole plan at most
 SCHEDULE_VIEWPOINTS = 2000  # the parking schedule is tried up to this many reachable viewpoints
+MAX_TETHERED = 3  # the tethered sweeps (joint moves of all drones: 9^n per index) up to this many drones
 
 
 def estimate_memory(V, n):
@@ -219,24 +220,22 @@ class FleetPlanner(object):
         total = int(reachable.sum())
         schedule = self.parking_schedule(reachable)
         best = runner_up = None
-        for phases in ([None, schedule] if schedule else [None]):
-            for sweep in self.sweeps(reachable):
-                for weighting in WEIGHTINGS:
-                    if best is not None and deadline is not None and time.monotonic() > deadline:
-                        self.stopped_on_time = True
-                        break
-                    bound = best[0][1] if best is not None and best[0][0] == -total else None
-                    # the first variant always runs to its end: the time limit only saves the others
-                    paths = self.simulate(start, reachable, sweep, weighting, deadline if best else None, bound,
-                                          phases)
-                    self.work['variants'] += 1
-                    covered = len(set(c for p in paths for c in p if reachable[c]))
-                    score = (-covered, sum(len(p) for p in paths))
-                    name = '%s/%s%s' % (sweep.name, weighting[0], '/parked' if phases else '')
-                    if best is None or score < best[0]:
-                        runner_up, best = best, (score, paths, name)
-                    elif runner_up is None or score < runner_up[0]:
-                        runner_up = (score, paths, name)
+        for name, run in self.variants(start, reachable, schedule):
+            if best is not None and deadline is not None and time.monotonic() > deadline:
+                self.stopped_on_time = True
+                break
+            bound = best[0][1] if best is not None and best[0][0] == -total else None
+            # the first variant always runs to its end: the time limit only saves the others
+            paths = run(deadline if best else None, bound)
+            self.work['variants'] += 1
+            if paths is None:
+                continue
+            covered = len(set(c for p in paths for c in p if reachable[c]))
+            score = (-covered, sum(len(p) for p in paths))
+            if best is None or score < best[0]:
+                runner_up, best = best, (score, paths, name)
+            elif runner_up is None or score < runner_up[0]:
+                runner_up = (score, paths, name)
         # the improvement pass may change the order of the two best plans: improve both
         final = None
         for candidate in (best, runner_up):
@@ -253,6 +252,32 @@ class FleetPlanner(object):
         if deadline is not None and time.monotonic() > deadline:
             self.stopped_on_time = True
         return final[1]
+
+    def variants(self, start, reachable, schedule):
+        """(name, run(deadline, bound) -> cell paths or None) of every variant tried, in order: the tethered sweeps
+        (:mod:`.tether`) for small fleets short of relays (first: their plans bound the others early), then the
+        greedy with each sweep and weighting, with the parking schedule too when there is one."""
+        out = []
+        if schedule and self.n <= MAX_TETHERED:
+            from .tether import TETHER_VARIANTS, TetherPlanner
+            tether = TetherPlanner(self)
+            checker = PlanChecker(self)
+
+            def tethered(deadline, bound, sweep, order_weight):
+                paths = tether.simulate(start, reachable, schedule, sweep, order_weight, bound)
+                return paths if checker.valid(*checker.pack(paths)) else None  # kept only when valid
+
+            for sweep in self.sweeps(reachable):
+                for label, order_weight in TETHER_VARIANTS:
+                    out.append(('%s/tether-%s' % (sweep.name, label),
+                                lambda deadline, bound, s=sweep, w=order_weight: tethered(deadline, bound, s, w)))
+        for phases in ([None, schedule] if schedule else [None]):
+            for sweep in self.sweeps(reachable):
+                for weighting in WEIGHTINGS:
+                    name = '%s/%s%s' % (sweep.name, weighting[0], '/parked' if phases else '')
+                    out.append((name, lambda deadline, bound, s=sweep, w=weighting, p=phases: self.simulate(
+                        start, reachable, s, w, deadline, bound, p)))
+        return out
 
     def sweeps(self, reachable):
         """Sweep axes that start on the station's side: along x and along y, lanes ordered from the station."""
