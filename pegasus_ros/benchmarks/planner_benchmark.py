@@ -10,8 +10,10 @@ Prints the date and the machine, then per scenario and algorithm: viewpoints, re
 per agent, total poses and their ratio to the reachable viewpoints, revisits, coverage %, path length per
 agent, planning time (the minimum of --repeat runs: the machine is shared), the original's time divided by it
 (original times from shared/reference/planner-baseline.md), peak memory (RSS of the process that planned, the
-largest of the runs), the number of constraint violations check_plan finds (always 0 for a correct planner)
-and the verdict against the scenario's target. Each run is a separate process, so memory figures do not mix;
+largest of the runs), the number of constraint violations check_plan finds (always 0 for a correct planner),
+the relay lower bound on poses (planning/bounds.py), the number of indices whose mesh rule breaks once the
+drones fly at the controller's staggered heights (drone i at z + altitude_step * i, which the planner does not
+model) and the verdict against the scenario's target. Each run is a separate process, so memory figures do not mix;
 a problem the planner refuses (memory bound) shows its message.
 
 --scaling plans near-square rectangles of 100, 300, 1,000 and 3,000 viewpoints (10 m grid, station at a corner,
@@ -29,7 +31,12 @@ import resource
 import sys
 import time
 
+from pegasus_ros.mission_defaults import ALTITUDE_STEP
 from pegasus_ros.planning import PlannerConfig, PlanningError, check_plan, plan_coverage
+from pegasus_ros.planning.bounds import relay_lower_bound
+from pegasus_ros.planning.geometry import generate_viewpoints
+from pegasus_ros.planning.model import CoverageProblem
+from pegasus_ros.planning.planner import start_cells
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -108,9 +115,13 @@ def _run(polygon, params, algorithm, queue):
         elapsed, cpu = time.monotonic() - started, time.process_time() - cpu
         problems = check_plan(result.paths, config.validated(), grid_size=result.grid_size,
                               viewpoints=result.viewpoints)
+        # the controller flies drone i at z + altitude_step * i: the plan's indices whose mesh rule breaks then
+        staggered = {agent: [(x, y, z + ALTITUDE_STEP * i, yaw) for x, y, z, yaw in poses]
+                     for i, (agent, poses) in enumerate(result.paths.items())}
+        broken = set(p.split(':')[0] for p in check_plan(staggered, config.validated()) if 'mesh' in p)
         stats = dict(result.stats)
         stats.update(wall_s=elapsed, cpu_s=cpu, violations=len(problems), uncovered=len(result.uncovered),
-                     unreachable=len(result.unreachable), notes=result.notes)
+                     unreachable=len(result.unreachable), notes=result.notes, staggered_broken=len(broken))
     except PlanningError as exc:
         stats = {'refused': str(exc)}
     except Exception as exc:  # report it instead of leaving the parent waiting
@@ -138,6 +149,13 @@ def run(polygon, params, algorithm, repeat=1):
     best['peak_rss_mb'] = rss
     best['runs'] = max(1, repeat)
     return best
+
+
+def lower_bound(polygon, params):
+    """The relay lower bound on poses (planning/bounds.py), computed in this process (not timed)."""
+    config = PlannerConfig(**dict(SIMULATION, **params)).validated()
+    problem = CoverageProblem(generate_viewpoints(polygon, config.grid_size, max_cells=config.max_cells), config)
+    return relay_lower_bound(problem, start_cells(problem, []), problem.reachable_cells())['bound']
 
 
 def verdict(name, algorithm, stats):
@@ -201,7 +219,8 @@ def scenarios(args):
     if unknown:
         raise SystemExit('unknown scenarios: %s (known: %s)' % (' '.join(unknown), ' '.join(SCENARIOS)))
     print_header(('scenario', 'algorithm', 'mesh', 'vps', 'reach', 'path sizes', 'poses', 'poses/reach',
-                  'revisits', 'cover%', 'path lengths m', 'time s', 'CPU s', 'vs orig', 'RSS MB', 'viol', 'verdict'))
+                  'bound', 'bound/reach', 'revisits', 'cover%', 'path lengths m', 'time s', 'CPU s', 'vs orig',
+                  'RSS MB', 'viol', 'staggered', 'verdict'))
     figures = []
     for name in names:
         polygon, params, original, _ = SCENARIOS[name]
@@ -212,12 +231,14 @@ def scenarios(args):
                 print(table_row((name, algorithm, stats.get('refused') or stats.get('error'))))
                 continue
             ratio = '%.0fx' % (original[2] / stats['planning_time_s']) if original else '-'
+            stats['bound'] = lower_bound(polygon, params)
             row = (name, stats['algorithm'], stats['mesh_constraint'], stats['viewpoints'], stats['reachable'],
                    '/'.join(str(s) for s in stats['path_sizes']), stats['total_poses'],
-                   '%.3f' % (stats['total_poses'] / max(1, stats['reachable'])), stats['revisits'],
+                   '%.3f' % (stats['total_poses'] / max(1, stats['reachable'])), stats['bound'],
+                   '%.3f' % (stats['bound'] / max(1, stats['reachable'])), stats['revisits'],
                    '%.0f' % stats['coverage_pct'], '/'.join('%.0f' % v for v in stats['path_lengths_m']),
                    '%.2f' % stats['planning_time_s'], '%.2f' % stats['cpu_s'], ratio, '%.0f' % stats['peak_rss_mb'],
-                   stats['violations'],
+                   stats['violations'], stats['staggered_broken'],
                    verdict(name, algorithm, stats))
             print(table_row(row))
             sys.stdout.flush()
@@ -241,8 +262,8 @@ def scaling(args):
     algorithm = args.algorithms or 'fleet'
     print('scaling of algorithm %s: rectangles of 10 x 10, 20 x 15, 40 x 25 and 60 x 50 cells from a corner '
           'station, grid 10 m, mesh 75 m, rule connected, time limit 60 s' % algorithm)
-    print_header(('viewpoints', 'drones', 'reachable', 'covered', 'poses', 'poses/reach', 'time s', 'CPU s',
-                  'RSS MB', 'estimate MB', 'viol'))
+    print_header(('viewpoints', 'drones', 'reachable', 'covered', 'poses', 'poses/reach', 'bound/reach', 'time s',
+                  'CPU s', 'RSS MB', 'estimate MB', 'viol'))
     figures = []
     for V in SCALING_VIEWPOINTS:
         w, h = SCALING_SHAPES[V]
@@ -252,8 +273,10 @@ def scaling(args):
             if 'planning_time_s' not in stats:
                 print(table_row((V, n, stats.get('refused') or stats.get('error'))))
                 continue
+            stats['bound'] = lower_bound(square(10.0 * w, 10.0 * h), params)
             print(table_row((stats['viewpoints'], n, stats['reachable'], stats['covered'], stats['total_poses'],
                              '%.3f' % (stats['total_poses'] / max(1, stats['reachable'])),
+                             '%.3f' % (stats['bound'] / max(1, stats['reachable'])),
                              '%.2f' % stats['planning_time_s'], '%.2f' % stats['cpu_s'], '%.0f' % stats['peak_rss_mb'],
                              '%.0f' % stats['memory_estimate_mb'], stats['violations'])))
             sys.stdout.flush()
