@@ -285,13 +285,16 @@ def scaling(args):
     print()
     for n in SCALING_DRONES:
         rows = [s for s in figures if s['drones'] == n]
-        print('%2d drone%s: time ~ V^%.2f, peak RSS ~ V^%.2f, estimated tables ~ V^%.2f' % (
-            n, ' ' if n == 1 else 's', slope([(s['viewpoints'], s['planning_time_s']) for s in rows]),
+        print('%2d drone%s: CPU time ~ V^%.2f, time ~ V^%.2f, peak RSS ~ V^%.2f, estimated tables ~ V^%.2f' % (
+            n, ' ' if n == 1 else 's', slope([(s['viewpoints'], s['cpu_s']) for s in rows]),
+            slope([(s['viewpoints'], s['planning_time_s']) for s in rows]),
             slope([(s['viewpoints'], s['peak_rss_mb']) for s in rows]),
             slope([(s['viewpoints'], s['memory_estimate_mb']) for s in rows])))
     for V in SCALING_VIEWPOINTS:
         rows = [s for s in figures if s['viewpoints'] and abs(s['viewpoints'] - V) < V * 0.1]
-        print('%4d viewpoints: time ~ n^%.2f' % (V, slope([(s['drones'], s['planning_time_s']) for s in rows])))
+        print('%4d viewpoints: CPU time ~ n^%.2f, time ~ n^%.2f' % (
+            V, slope([(s['drones'], s['cpu_s']) for s in rows]),
+            slope([(s['drones'], s['planning_time_s']) for s in rows])))
     if args.plot:
         plot(figures, args.plot)
         print('wrote %s' % args.plot)
@@ -307,15 +310,18 @@ def plot(figures, path):
         rows = sorted((s for s in figures if s['drones'] == n), key=lambda s: s['viewpoints'])
         xs = [s['viewpoints'] for s in rows]
         label = '%d drone%s' % (n, '' if n == 1 else 's')
-        left.plot(xs, [s['planning_time_s'] for s in rows], 'o-', label=label)
+        line, = left.plot(xs, [s['cpu_s'] for s in rows], 'o-', label=label + ', CPU')
+        left.plot(xs, [s['planning_time_s'] for s in rows], ':', color=line.get_color(), label=label + ', wall')
         right.plot(xs, [s['peak_rss_mb'] for s in rows], 'o-', label=label)
-    for axis, label in ((left, 'planning time, s'), (right, 'peak RSS, MB')):
+    left.legend(fontsize=7)
+    for axis, label in ((left, 'planning time, s (CPU; dotted: wall, load %.1f)' % os.getloadavg()[0]),
+                        (right, 'peak RSS, MB')):
         axis.set_xscale('log')
         axis.set_yscale('log')
         axis.set_xlabel('viewpoints')
         axis.set_ylabel(label)
         axis.grid(True, which='both', alpha=0.3)
-        axis.legend()
+    right.legend()
     right.axhline(2048, color='red', lw=0.8)
     right.text(110, 2048 * 0.8, '2 GiB', color='red', fontsize=8)
     fig.suptitle('fleet planner: near-square regions from a corner station, grid 10 m, mesh 75 m (%s, %s)'

@@ -70,3 +70,18 @@ def test_relay_bound_below_the_plans_and_trivial_with_enough_relays():
     assert bound == {'bound': 100, 'trivial': 100}
     # other mesh rules: only the trivial bound
     assert 'far' not in bound_of(square(100, 100), config(3, 40, 30, mesh_constraint='pairwise'))
+
+
+def test_tethered_sweeps_stay_within_the_memory_estimate():
+    # the estimate (budget.py) is what the planner refuses by: the tethered sweeps' blocks are in it
+    import tracemalloc
+    cfg = config(3, 75, 20)
+    tracemalloc.start()
+    try:
+        result = plan_coverage(square(200, 200), cfg)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert 'tether' in result.stats['variant']
+    assert_complete_and_valid(result, cfg)
+    assert peak <= result.stats['memory_estimate_mb'] * 1024 * 1024

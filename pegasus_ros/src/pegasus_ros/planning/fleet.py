@@ -20,7 +20,9 @@ drone, which is linear in the fleet:
 3. *Relays*: when the fleet stalls, a held-back drone's goal gets a chain of relays along a shortest hop path
    from the station (:meth:`FleetPlanner._chain_to`); a fleet short of relays also tries a parking schedule
    (:meth:`FleetPlanner.parking_schedule`): relays parked for good one after the other where the drones left
-   free reach the most, the viewpoints that need them elsewhere first.
+   free reach the most, the viewpoints that need them elsewhere first; with at most MAX_TETHERED drones the
+   schedule is also flown as tethered sweeps (:mod:`.tether`: each index decided jointly, the relays covering
+   viewpoints near the chain), tried first.
 4. *Improvement*: waits and revisits are deleted (a drone's later poses move one index earlier) whenever the
    whole plan stays valid, checked with numpy over all indices at once.
 
@@ -63,9 +65,11 @@ def estimate_memory(V, n):
     """Bytes the fleet planner allocates for V viewpoints and n drones (the largest arrays, with their
     temporaries): distances (int16) and link rows (bytes) V x V, a V x V boolean block for the hop trees and
     reach sets, a shortest-path block, the per-index goal costs n x V, the improvement pass' checks over
-    (indices x n x n) with their temporaries."""
+    (indices x n x n) with their temporaries; with the tethered sweeps (n <= MAX_TETHERED) a V x V int16 block
+    of distances to the support sets."""
     steps = 4 * V + 50
-    return 4 * V * V + 8 * DISTANCE_BLOCK + 16 * n * V + 96 * steps * n * n
+    tethered = 2 * V * V if n <= MAX_TETHERED else 0
+    return 4 * V * V + 8 * DISTANCE_BLOCK + 16 * n * V + 96 * steps * n * n + tethered
 
 
 class Sweep(object):
