@@ -12,6 +12,8 @@ them elsewhere first) but decides each index jointly:
   the cells at level h - 1 linked to it, at level h - 2 linked to those, ... (the *support sets*); each relay is
   drawn to its support set and, inside it, to the nearest viewpoint not yet covered, so relays cover the
   viewpoints near the chain instead of hovering;
+- once every relay is parked, the last drone follows a short tour (nearest neighbour, then 2-opt) over the
+  viewpoints left;
 - every joint move of the drones not parked (9^m of them, m <= MAX_AGENTS) is checked at once with numpy
   (distinct cells, swaps, crossings, the mesh rule at the new poses and on the way,
   :meth:`CoverageProblem.steps_ok`) and the best valid one by new viewpoints, the front's progress and the
@@ -34,6 +36,7 @@ PULL = 1.0  # per cell of a relay's distance to the nearest uncovered viewpoint 
 PARK = 6.0  # per cell of the parking drone's distance to its spot
 STUCK = 6  # indices without progress before the front gives its goal up for a while
 BAN = 40  # ... for this many indices
+TOUR_PASSES = 4  # 2-opt passes over the tour of the last drone alone
 STALL = 60  # indices without a new viewpoint before the run gives up (its plan then covers less)
 # (name, weight of the sweep order in the front's choice of goal)
 TETHER_VARIANTS = (('near', 0.0), ('sweep', 1.0))
@@ -126,6 +129,35 @@ class TetherPlanner(object):
             best = np.minimum(best, total)
         return best
 
+    def tour(self, start, cells):
+        """``cells`` in the order of a short open tour from ``start`` over the grid distances: nearest neighbour,
+        then 2-opt (reversing a stretch when that shortens the tour) for a few passes."""
+        dist = self.fp.dist
+        left = [int(c) for c in cells]
+        order, cur = [], int(start)
+        while left:
+            k = int(np.argmin(dist[cur, left]))
+            cur = left.pop(k)
+            order.append(cur)
+        seq = np.array([int(start)] + order, dtype=np.int64)
+        D = dist[np.ix_(seq, seq)].astype(np.int64)
+        idx = np.arange(len(seq))
+        for _ in range(TOUR_PASSES):
+            better = False
+            for i in range(1, len(idx) - 1):
+                a, b = idx[i - 1], idx[i]
+                c, d = idx[i:], np.append(idx[i + 1:], -1)
+                # reversing idx[i..j]: edges (a, b) + (c_j, d_j) become (a, c_j) + (b, d_j); the open end costs 0
+                old = D[a, b] + np.where(d >= 0, D[c, np.maximum(d, 0)], 0)
+                new = D[a, c] + np.where(d >= 0, D[b, np.maximum(d, 0)], 0)
+                j = int(np.argmin(new - old))
+                if new[j] < old[j]:
+                    idx[i:i + j + 1] = idx[i:i + j + 1][::-1].copy()
+                    better = True
+            if not better:
+                break
+        return [int(c) for c in seq[idx[1:]]]
+
     # -- one run -----------------------------------------------------------------------------------------
     def simulate(self, start, reachable, phases, sweep, order_weight, bound=None):
         """Cell paths (one per drone, each ending at its last move) of one tethered run over ``phases``."""
@@ -142,6 +174,7 @@ class TetherPlanner(object):
         level, _parent = fp.hop_tree(reachable)
         banned = {}
         front, goal, best_seen, since = None, None, None, 0
+        tour = None
         last = [0] * n
         fresh_at = 0
         for step in range(4 * V + 50):
@@ -173,7 +206,15 @@ class TetherPlanner(object):
                 if not pool.any():
                     pool = mine
             # the front and its goal: the nearest (free drone, viewpoint of the phase) pair in sweep order
-            if goal is None or not todo[goal] or front not in free:
+            if len(free) == 1 and parker is None:
+                # the last drone alone: its goals in the order of a short tour over what is left
+                if tour is None:
+                    tour = self.tour(P[free[0]], np.nonzero(todo)[0])
+                if goal is None or not todo[goal]:
+                    left = [c for c in tour if pool[c]] or [c for c in tour if todo[c]]
+                    front, goal = free[0], int(left[0])
+                    best_seen, since = None, 0
+            elif goal is None or not todo[goal] or front not in free:
                 F = np.nonzero(pool)[0]
                 cost = dist[np.ix_([P[a] for a in free], F)].astype(np.float64) + order_weight * phi[F][None, :]
                 k = np.unravel_index(np.argmin(cost), cost.shape)
