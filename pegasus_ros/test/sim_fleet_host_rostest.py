@@ -4,11 +4,15 @@
 Each hosted drone is its own mavros (state, local pose, GPS), ground truth and camera to an outside observer;
 the mission (paths published here, start_mission_no_plan) completes with one geotagged JPEG per viewpoint at
 the drone's GPS fix; the host streams setpoints to every vehicle at more than PX4's 2 Hz, never a gap of a second.
+Every hosted commander and image server speaks the signed framing (the controller and the image clients hold the
+key): an unsigned or forged datagram gets no answer and is counted on /diagnostics under the hosted node's name.
 """
 import json
 import math
 import os
 import shutil
+import socket
+import time
 import unittest
 
 import exifread
@@ -22,11 +26,15 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from pegasus_ros.motion.poses import Pose, pose_to_msg
+from pegasus_testing import fuzzing
+from pegasus_testing.diagnostics_watch import DiagnosticsWatch
 from pegasus_testing.wait import wait_until
 from pegasus_uav_ros.geodesy import PegasusMapFrame
+from pegasus_uav_ros.protocol import messages as m
 
 ORIGIN = (14.081104, 100.612743, 7.0)
 DRONES = ('uav0', 'uav1', 'uav2')
+COMMANDER_PORT, IMAGE_PORT = 16700, 16710  # drone 0's (sim_fleet_host.test)
 
 
 def path_of(index, hover=15.0):
@@ -46,6 +54,7 @@ class SimFleetHostTest(unittest.TestCase):
         cls.states, cls.statistics = [], []
         rospy.Subscriber('/pegasus/mission/state', String, lambda m: cls.states.append(json.loads(m.data)))
         rospy.Subscriber('/pegasus_sim_fleet/statistics', String, lambda m: cls.statistics.append(json.loads(m.data)))
+        cls.diagnostics = DiagnosticsWatch()
         cls.origin_pub = rospy.Publisher('/local_xy_origin', PoseStamped, queue_size=1, latch=True)
         origin = PoseStamped()
         origin.header.frame_id = '/far_field'
@@ -66,6 +75,30 @@ class SimFleetHostTest(unittest.TestCase):
 
     def describe(self):
         return 'last mission state: %s' % (json.dumps(self.states[-1]) if self.states else 'none')
+
+    def test_a_hosted_drone_drops_unsigned_and_forged_datagrams_and_counts_them(self):
+        wait_until(lambda: self.diagnostics.latest('/uav1/pegasus_commander'), 60, 'the host\'s diagnostics')
+        other_key = fuzzing.ReferenceSigner(bytes(range(1, 33)))
+        heartbeat = m.make_heartbeat(int(time.time())).SerializeToString()
+        image_request = m.make_image_message(m.ImageCommand.REQUEST, data=b'12345678').SerializeToString()
+        attacker = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.addCleanup(attacker.close)
+        attacker.bind(('127.0.0.1', 0))
+        attacker.settimeout(0.5)
+        for _ in range(5):
+            attacker.sendto(m.Codec().encode(m.make_heartbeat(int(time.time()))), ('127.0.0.1', COMMANDER_PORT + 1))
+            attacker.sendto(other_key.sign(0, 0, heartbeat), ('127.0.0.1', COMMANDER_PORT + 1))
+            attacker.sendto(m.Codec().encode(m.make_image_message(m.ImageCommand.REQUEST, data=b'12345678')),
+                            ('127.0.0.1', IMAGE_PORT + 1))
+            attacker.sendto(other_key.sign(0, 2, image_request), ('127.0.0.1', IMAGE_PORT + 1))
+        for name in ('/uav1/pegasus_commander', '/uav1/pegasus_image_publisher'):
+            values = self.diagnostics.wait_for(name, lambda v: int(v['unsigned']) >= 5 and int(v['bad_tag']) >= 5,
+                                               20, '%s to count 5 unsigned and 5 forged datagrams' % name)
+            self.assertTrue(values['framing'].startswith('signed (key '), values)
+        with self.assertRaises(socket.timeout):  # not a single answer to any of them
+            attacker.recvfrom(65535)
+        other = self.diagnostics.latest('/uav2/pegasus_commander')
+        self.assertEqual((int(other['unsigned']), int(other['bad_tag'])), (0, 0), other)
 
     def test_hosted_drones_fly_a_mission_and_serve_their_images(self):
         for name in DRONES:  # every drone looks like its own mavros, ground truth and camera
@@ -94,6 +127,10 @@ class SimFleetHostTest(unittest.TestCase):
                 x, y = frame.to_map(exif_degrees(tags, 'Latitude'), exif_degrees(tags, 'Longitude'))
                 self.assertLess(math.hypot(x - pose.x, y - pose.y), 1.5, '%s geotagged at (%.1f, %.1f), viewpoint %s'
                                 % (path, x, y, pose))
+        for name in DRONES:  # the controller and the image clients were heard, signed
+            for node in ('pegasus_commander', 'pegasus_image_publisher'):
+                values = self.diagnostics.latest('/%s/%s' % (name, node))
+                self.assertTrue(values['framing'].startswith('signed (key ') and int(values['accepted']) > 0, values)
         flying = [s for s in self.statistics if all(s['setpoint_rate_hz'].values())]
         self.assertTrue(flying, 'no statistics of the host while the drones flew: %s' % self.statistics[-2:])
         for figures in flying:

@@ -15,6 +15,7 @@
   <!-- the emulator keeps up with real time on a busy machine when it may use SCHED_RR (root) -->
   <param name="/pegasus_net_sim/realtime_priority" value="$(arg realtime_priority)"/>
   <include if="$(arg host)" file="$(find pegasus_uav_ros)/launch/sim_fleet_host.launch">
+    <arg name="insecure" value="true"/>
     <arg name="count" value="$(arg count)"/>
     <arg name="network" value="ns3"/>
     <arg name="output" value="log"/>

@@ -1,10 +1,10 @@
 """The ROS side of a UDP endpoint's signing: the key loaded in ``main()``, ``/diagnostics`` at 1 Hz and the
-rate-limited log line of what was dropped (shared by the commander, the image publisher, the controller and
-the image subscriber)."""
+rate-limited log line of what was dropped (shared by the commander, the image publisher, the controller,
+the image subscriber and the simulated fleet's host, which publishes the statuses of all the nodes it hosts)."""
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 
-from pegasus_uav_ros.diagnostics import drop_diagnostics
+from pegasus_uav_ros.diagnostics import drop_diagnostics, drop_status
 from pegasus_uav_ros.protocol.endpoint import Endpoint
 from pegasus_uav_ros.protocol.keys import KeyFileError
 
@@ -47,6 +47,34 @@ class LinkDiagnostics(object):
             message = endpoint.drops.log_message()
             if message:
                 rospy.logwarn('%s: %s', self.label, message)
+        except Exception as exc:  # diagnostics must never stop the node's timers
+            rospy.logerr_throttle(10.0, '%s: diagnostics not published: %r' % (self.label, exc))
+
+    def shutdown(self):
+        self.timer.shutdown()
+
+
+class FleetLinkDiagnostics(object):
+    """The ``/diagnostics`` of several endpoints hosted by one process (pegasus_sim_fleet): every second one
+    ``DiagnosticArray`` with one status per endpoint, named as the standalone node would be
+    (``/uav1/pegasus_commander``), and each endpoint's log line of what it dropped, prefixed with its name."""
+
+    def __init__(self, label, named_endpoints, period=DIAGNOSTICS_PERIOD):
+        self.label = label
+        self.named_endpoints = list(named_endpoints)
+        self.publisher = rospy.Publisher(DIAGNOSTICS_TOPIC, DiagnosticArray, queue_size=10)
+        self.timer = rospy.Timer(rospy.Duration(period), self.publish)
+
+    def publish(self, _event=None):
+        try:
+            array = DiagnosticArray()
+            array.header.stamp = rospy.Time.now()
+            for name, endpoint in self.named_endpoints:
+                array.status.append(drop_status(name, endpoint.drops, endpoint.weakest_framing()))
+                message = endpoint.drops.log_message()
+                if message:
+                    rospy.logwarn('%s %s: %s', self.label, name, message)
+            self.publisher.publish(array)
         except Exception as exc:  # diagnostics must never stop the node's timers
             rospy.logerr_throttle(10.0, '%s: diagnostics not published: %r' % (self.label, exc))
 

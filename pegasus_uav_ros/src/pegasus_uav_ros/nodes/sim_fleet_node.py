@@ -27,17 +27,24 @@ heading error [2.5, -3, 4, -1.5, 3.5][N % 5] degrees, RTL_RETURN_ALT 35 + 5 N m,
     ``~setpoint_rate`` (Hz, 20), ``~camera_rate`` (Hz, 2, while the camera topic has subscribers).
     ``~camera_file`` (str, '': the package's ``calibration/sim_camera.yaml``); the scene is the cameras'
     default scene (one for the whole fleet).
+    ``~rtl_return_alt`` (float, m, 35) and ``~rtl_return_alt_step`` (float, m, 5): drone N returns home at
+    ``rtl_return_alt + N * rtl_return_alt_step`` (RTL_RETURN_ALT).
+    ``~key_file`` (str, ''): the fleet's signing key file (as the commander's and image publisher's
+    ``~key_file``): every hosted commander and image server speaks the signed framing only, drone N with the
+    sender id of index N (``Role.drone_control(N)``, ``Role.drone_image(N)``); '' for the original MD5 framing,
+    with the warning of an unauthenticated channel. Read once at start; the key is never logged.
     Per drone it also sets ``/uavN/pegasus_sim_uav/{origin_*, home_*, heading_error_deg, rtl_*, seed}`` as a
     pegasus_sim_uav of that drone would have them.
 :ROS Publishers / Subscribers / Services:
     per drone those of pegasus_sim_uav (``uavN/mavros/...``, ``uavN/ground_truth/pose``) and pegasus_sim_camera
-    (``uavN/camera/image_raw``, ``uavN/camera/camera_info``); ``~statistics`` (std_msgs/String, JSON every
+    (``uavN/camera/image_raw``, ``uavN/camera/camera_info``); ``/diagnostics`` (1 Hz): per drone the statuses
+    ``/uavN/pegasus_commander`` and ``/uavN/pegasus_image_publisher`` that those nodes publish (accepted and
+    dropped datagrams by reason, the framing); ``~statistics`` (std_msgs/String, JSON every
     5 s): per drone the setpoint rate while streaming (Hz, null when not streaming) and the longest gap between
     two setpoints (s), setpoints so far, images served; loop overruns (physics or setpoint loop > 5 periods late).
 """
 import dataclasses
 import json
-import math
 import selectors
 import socket
 import sys
@@ -54,17 +61,18 @@ from std_msgs.msg import String
 
 from pegasus_uav_ros.camera import CalibrationError, load_calibration
 from pegasus_uav_ros.commander import Commander, CommanderConfig
-from pegasus_uav_ros.geodesy import load_geoid
+from pegasus_uav_ros.geodesy import load_geoid, offset_geodetic
 from pegasus_uav_ros.images.capture import CaptureError, Fix, GeotagEncoder, Intrinsics, heading_from_enu_yaw
 from pegasus_uav_ros.images.frames import Frame
 from pegasus_uav_ros.images.history import StampedHistory
 from pegasus_uav_ros.images.server import ImageServer, UdpImageServer
+from pegasus_uav_ros.nodes.link_diagnostics import FleetLinkDiagnostics, log_start, open_endpoint
 from pegasus_uav_ros.nodes.sim_camera_node import default_camera_file
 from pegasus_uav_ros.nodes.sim_uav_node import SimUavNode
 from pegasus_uav_ros.params import ParameterSet
 from pegasus_uav_ros.pose_math import yaw_from_quaternion
-from pegasus_uav_ros.protocol import make_framing
-from pegasus_uav_ros.protocol.messages import Codec
+from pegasus_uav_ros.protocol import Role
+from pegasus_uav_ros.protocol.endpoint import Endpoint
 from pegasus_uav_ros.sim.frames import THESIS_ORIGIN, DroneFrame, GpsModel, simulation_geoid, world_frame
 from pegasus_uav_ros.sim.ground_truth import PoseRejected, camera_pose_from_msg
 from pegasus_uav_ros.sim.render import Renderer
@@ -72,10 +80,13 @@ from pegasus_uav_ros.sim.scene import SCENE_DEFAULTS, scene_from_config
 from pegasus_uav_ros.sim.vehicle import VehicleConfig
 
 HEADING_ERRORS_DEG = (2.5, -3.0, 4.0, -1.5, 3.5)
+HOME_EAST_STEP, HOME_NORTH = 4.0, 2.0  # drone N's home: 4 m east per index, 2 m north of the origin
 RECEIVE_BUFFER = 65535
 LOG_PERIOD = 5.0
 STATISTICS_PERIOD = 5.0
 MAX_DRONES = 100  # one process; more than this is refused up front (memory: ~15 MB per drone)
+MAX_INDEX = 254   # the signed framing's sender id is 1 + index, a uint8
+COMMANDER_NODE, IMAGE_PUBLISHER_NODE = 'pegasus_commander', 'pegasus_image_publisher'  # what each drone stands for
 
 
 @dataclasses.dataclass
@@ -94,11 +105,21 @@ class SimFleetOptions:
     setpoint_rate: float = 20.0
     camera_rate: float = 2.0
     camera_file: str = ''
+    rtl_return_alt: float = 35.0
+    rtl_return_alt_step: float = 5.0
+    key_file: str = ''
 
     def validate(self):
         if not 1 <= int(self.count) <= MAX_DRONES or int(self.first) < 0:
             raise ValueError('~count must be 1..%d and ~first 0 or more, got %r, %r'
                              % (MAX_DRONES, self.count, self.first))
+        if int(self.first) + int(self.count) - 1 > MAX_INDEX:
+            raise ValueError('drone indices go up to %d (the signed framing\'s sender ids), got uav%d'
+                             % (MAX_INDEX, int(self.first) + int(self.count) - 1))
+        for name in ('rtl_return_alt', 'rtl_return_alt_step'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1000:
+                raise ValueError('~%s must be 0..1000 m, got %r' % (name, value))
         for name in ('physics_rate', 'setpoint_rate', 'camera_rate', 'heartbeat_timeout'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -149,12 +170,16 @@ class HostedDrone(object):
 
     def __init__(self, name, index, vehicle, options, renderer, render_lock, calibration, altitude):
         self.name, self.index, self.vehicle = name, index, vehicle
+        # one endpoint (key, drop counters) per hosted node, as the standalone nodes have
+        self.command_endpoint = Endpoint(options.key_file)
+        self.image_endpoint = Endpoint(options.key_file)
         self.renderer, self.render_lock = renderer, render_lock
         self.lock = threading.Lock()
         self.setpoint_pub = rospy.Publisher(name + '/mavros/setpoint_position/local', PoseStamped, queue_size=10)
         self.mavros = DirectMavros(vehicle, self.setpoint_pub)
         config = CommanderConfig(setpoint_rate_hz=options.setpoint_rate, heartbeat_timeout_s=options.heartbeat_timeout)
-        self.commander = Commander(self.mavros, config, log=self._log, codec=Codec(make_framing('md5')))
+        self.commander = Commander(self.mavros, config, log=self._log,
+                                   codec=self.command_endpoint.codec(Role.drone_control(index)))
         vehicle.listeners.append(self._on_vehicle)
         self.command_socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.command_socket.bind((options.bind_address, int(options.commander_port) + index))
@@ -168,7 +193,7 @@ class HostedDrone(object):
         self.encoder = GeotagEncoder(StampedHistory(50), StampedHistory(50), altitude, 90, 1.0, 'Pegasus',
                                      calibration.camera_name or 'camera', 0.0,
                                      Intrinsics(calibration.fx, calibration.width, calibration.height))
-        server = ImageServer(self.capture, Codec(make_framing('md5')))
+        server = ImageServer(self.capture, self.image_endpoint.codec(Role.drone_image(index)))
         self.image_socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.image_socket.bind((options.bind_address, int(options.image_port) + index))
         self.images = UdpImageServer(server, self.image_socket, rospy.get_time, None, on_error=self._bad_image_datagram)
@@ -223,7 +248,7 @@ class HostedDrone(object):
                 return
             try:
                 with self.lock:
-                    reply = self.commander.handle_datagram(datagram, rospy.get_time())
+                    reply = self.commander.handle_datagram(datagram, rospy.get_time(), source)
             except Exception as exc:  # keep serving heartbeats whatever one datagram does
                 rospy.logerr_throttle(LOG_PERIOD, '%s commander: datagram not handled: %r' % (self.name, exc))
                 continue
@@ -277,6 +302,11 @@ class HostedDrone(object):
         except Exception as exc:  # the server thread must not die silently
             rospy.logerr('%s image server stopped: %s' % (self.name, exc))
 
+    def endpoints(self):
+        """[(status name, endpoint)]: the names the standalone commander and image publisher publish under."""
+        return [('/%s/%s' % (self.name, COMMANDER_NODE), self.command_endpoint),
+                ('/%s/%s' % (self.name, IMAGE_PUBLISHER_NODE), self.image_endpoint)]
+
     def start(self):
         self.image_thread.start()
 
@@ -288,12 +318,11 @@ class HostedDrone(object):
 
 
 def make_vehicle(index, name, options, world):
-    home_east, home_north = 4.0 * index, 2.0
-    home_lat = options.origin_lat + math.degrees(home_north / 6378137.0)
-    home_lon = options.origin_lon + math.degrees(home_east / (6378137.0 * math.cos(math.radians(options.origin_lat))))
+    home_lat, home_lon = offset_geodetic(options.origin_lat, options.origin_lon, HOME_EAST_STEP * index, HOME_NORTH)
     frame = DroneFrame(world, home_lat, home_lon, options.origin_alt,
                        heading_error_deg=HEADING_ERRORS_DEG[index % len(HEADING_ERRORS_DEG)])
-    config = VehicleConfig(rtl_return_alt=35.0 + 5.0 * index, rtl_descend_alt=20.0)
+    config = VehicleConfig(rtl_return_alt=options.rtl_return_alt + options.rtl_return_alt_step * index,
+                           rtl_descend_alt=20.0)
     seeds = np.random.SeedSequence(index).spawn(2)
     gps = GpsModel(world, np.random.default_rng(seeds[0]), 0.1, 0.2, [0.0, 0.0, 0.0])
     rates = {'physics': options.physics_rate, 'global': 10.0, 'state': 1.0, 'battery': 1.0, 'seed': seeds[1]}
@@ -394,6 +423,7 @@ def main():
     except (ValueError, TypeError, CalibrationError) as exc:
         rospy.logfatal('pegasus_sim_fleet: bad parameter: %s', exc)
         sys.exit(1)
+    fleet_endpoint = open_endpoint('pegasus_sim_fleet', str(options.key_file))  # refuses a bad key file at start
     if warning:
         rospy.logwarn('pegasus_sim_fleet: %s', warning)
     render_lock = threading.Lock()
@@ -410,4 +440,8 @@ def main():
                   'physics %.0f Hz, setpoints %.0f Hz', len(drones), ', '.join(d.name for d in drones),
                   int(options.commander_port) + int(options.first), int(options.image_port) + int(options.first),
                   options.physics_rate, options.setpoint_rate)
+    fleet_endpoint.framing(Role.drone_control(int(options.first)))  # for the start message only
+    log_start('pegasus_sim_fleet (%d drones: every commander and image server)' % len(drones), fleet_endpoint)
+    diagnostics = FleetLinkDiagnostics('pegasus_sim_fleet', [e for d in drones for e in d.endpoints()])
+    rospy.on_shutdown(diagnostics.shutdown)
     SimFleet(drones, options).spin()
