@@ -249,3 +249,63 @@ def test_a_drone_with_its_own_key_gets_it_on_the_controllers_link(tmp_path):
     assert 'key_file' not in controller and controller['agent_key_files'] == {'uav1': str(own)}
     assert node_parameters(fleet, 'image_subscriber', 'uav1')['key_file'] == str(own)
     assert 'key_file' not in node_parameters(fleet, 'image_subscriber', 'uav0')
+
+
+@pytest.mark.parametrize('network', ['direct', 'ns3'])
+def test_sim_host_hosts_the_drones_sim_drone_describes(tmp_path, network):
+    """The fleet's simulated drones in one pegasus_sim_fleet process: drone i of the host has the ports, RTL
+    altitude, camera, key and home of the fleet's drone i (what drone.launch sim:=true gives it)."""
+    from pegasus_uav_ros.geodesy import offset_geodetic
+    from pegasus_uav_ros.nodes.sim_fleet_node import HOME_EAST_STEP, HOME_NORTH, SimFleetOptions
+    fleet_file, key = tmp_path / 'fleet.yaml', tmp_path / 'fleet.key'
+    key.write_text('4' * 64)
+    run(['sim', '7', '--out', str(fleet_file), '--network', network, '--key-file=%s' % key,
+         '--latitude=47.5', '--longitude=8.25', '--altitude=400'])
+    fleet = load_fleet(str(fleet_file))
+    host = node_parameters(fleet, 'sim_host')
+    options = SimFleetOptions(**host)
+    options.validate()
+    assert (options.count, options.first, options.key_file) == (7, 0, str(key))
+    for drone in fleet.drones:
+        bundle = node_parameters(fleet, 'sim_drone', drone.name)
+        i = drone.index
+        assert drone.name == 'uav%d' % i
+        assert options.commander_port + i == bundle['pegasus_commander']['udp_port']
+        assert options.image_port + i == bundle['pegasus_image_publisher']['udp_port']
+        assert options.key_file == bundle['pegasus_commander']['key_file'] == bundle['pegasus_image_publisher'][
+            'key_file']
+        uav = bundle['pegasus_sim_uav']
+        assert options.rtl_return_alt + i * options.rtl_return_alt_step == pytest.approx(uav['rtl_return_alt'])
+        assert (options.origin_lat, options.origin_lon, options.origin_alt) == (
+            uav['origin_lat'], uav['origin_lon'], uav['origin_alt'])
+        home = offset_geodetic(options.origin_lat, options.origin_lon, HOME_EAST_STEP * i, HOME_NORTH)
+        assert home == pytest.approx((uav['home_lat'], uav['home_lon']), abs=1e-9)
+        assert options.camera_file == bundle['pegasus_sim_camera']['camera_file']
+
+
+def test_launch_writes_the_sim_host_and_refuses_what_it_cannot_host(tmp_path, capsys):
+    import roslaunch.config
+    fleet_file, key = tmp_path / 'fleet.yaml', tmp_path / 'fleet.key'
+    key.write_text('4' * 64)
+    out = tmp_path / 'drones.launch'
+    run(['sim', '4', '--out', str(fleet_file)])
+    capsys.readouterr()
+    assert run(['launch', str(fleet_file), 'sim_host', '--insecure=false', '--out', str(out)]) == 2
+    assert 'no signing key for uav0' in capsys.readouterr().err and not out.exists()
+    run(['sim', '4', '--out', str(fleet_file), '--key-file=%s' % key])
+    assert run(['launch', str(fleet_file), 'sim_host', '--insecure=false', '--out', str(out)]) == 0
+    config = roslaunch.config.load_config_default([(str(out), ['output:=screen', 'insecure:=false'])], None)
+    assert [(n.namespace + n.name, n.package, n.type) for n in config.nodes] == [
+        ('/pegasus_sim_fleet', 'pegasus_uav_ros', 'pegasus_sim_fleet.py')]
+    private = {k.split('/')[-1]: p.value for k, p in config.params.items() if k.startswith('/pegasus_sim_fleet/')}
+    assert private == node_parameters(load_fleet(str(fleet_file)), 'sim_host')
+    document = yaml.safe_load(fleet_file.read_text())
+    for change, reason in ((lambda d: d['drones'][2].update(name='scout'), 'names drone i uav<i>'),
+                           (lambda d: d['drones'][3].update(image_port=7500), 'image servers\' ports'),
+                           (lambda d: d['drones'][1].update(key_file=str(key) + '.other'), 'key files')):
+        changed = yaml.safe_load(yaml.safe_dump(document))
+        change(changed)
+        if 'key_file' in changed['drones'][1]:
+            (tmp_path / 'fleet.key.other').write_text('5' * 64)
+        with pytest.raises(ValueError, match=reason + '.*sim_host:=false'):
+            node_parameters(parse_fleet(changed, str(tmp_path)), 'sim_host')

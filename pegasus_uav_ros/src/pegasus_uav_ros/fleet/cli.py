@@ -110,7 +110,7 @@ def _write(path, text):
 
 def _launch(args):
     fleet = load_fleet(args.fleet, files_for=GCS if args.kind == 'image_clients' else ALL)
-    if args.kind == 'image_clients':
+    if args.kind in ('image_clients', 'sim_host'):
         _require_keys(fleet, fleet.names, args.insecure)
     _write(args.out, launch_files.launch_file(fleet, args.kind, args.network))
     print(os.path.abspath(args.out))  # a launch file's <param command=...> keeps it
@@ -212,8 +212,8 @@ def parser():
     params.add_argument('--out', help='write the YAML to this file (for <rosparam command="load">) and print its '
                                       'path')
     params.set_defaults(run=_params)
-    written = commands.add_parser('launch', help='write a per-drone launch file (image clients, drones) and print '
-                                                 'its path')
+    written = commands.add_parser('launch', help='write a per-drone launch file (image clients, drones, the '
+                                                 'simulated drones in one process) and print its path')
     written.add_argument('fleet')
     written.add_argument('kind', choices=launch_files.KINDS)
     written.add_argument('--out', required=True, help='the launch file to write')

@@ -30,6 +30,13 @@ namespace, and roslaunch warns about any other parameter under it), and a later 
 earlier one: loaded after mavros' px4.launch, the file gives mavros the fleet's ``fcu_url`` and
 ``target_system_id``, and loaded after operator_station.launch, the origin and display the fleet's.
 
+The fleet role ``sim_host`` gives the simulated drones of the whole fleet hosted in one process
+(``pegasus_sim_fleet.py``: each drone still its own pegasus_sim_uav, pegasus_sim_camera, pegasus_commander and
+pegasus_image_publisher to everything else): the parameters that make its drones those ``sim_drone`` describes
+(names ``uav<index>``, ports, homes, RTL altitudes, camera, key). A fleet the host cannot reproduce (another name,
+ports that do not follow the index, different keys, cameras or addresses) is refused with the reason: start
+its drones one process set each (``drone.launch sim:=true``).
+
 ``network='ns3'``: the GCS's roles (controller, image clients) address the drones through the mesh emulator's
 ports (:mod:`.emulation`); the role ``net_sim`` gives the emulator its drones and proxy table. The drones'
 roles do not change: a drone never knows the emulator is there.
@@ -61,6 +68,7 @@ FLEET_ORIGIN = 'fleet'  # the name of the fleet's origin among pegasus_origin's 
 # origin, a local frame turned by a few degrees (an EKF's heading error), GPS noise seeded by the index.
 SIM_HOME_EAST_STEP, SIM_HOME_NORTH = 4.0, 2.0
 SIM_HEADING_ERRORS_DEG = (2.5, -3.0, 4.0, -1.5, 3.5)
+SIM_FLEET_NODE = 'pegasus_sim_fleet'  # the host of a simulated fleet (sim_host)
 
 
 def _with_key(values, fleet, drone):
@@ -148,6 +156,52 @@ def _sim_drone(fleet, drone, network):
             IMAGE_PUBLISHER_NODE: _image_publisher(fleet, drone, network)}
 
 
+def _same(values, what):
+    """The one value of ``values`` (ValueError naming ``what`` when they differ)."""
+    if len(set(values)) != 1:
+        raise ValueError('%s differ between the drones (%s)' % (what, ', '.join(sorted(map(str, set(values))))))
+    return values[0]
+
+
+def _step(values, what):
+    """(first, step) of ``values`` when value i is first + i * step (ValueError naming ``what`` otherwise)."""
+    first = values[0]
+    step = values[1] - first if len(values) > 1 else 0.0
+    if any(abs(value - (first + i * step)) > 1e-6 for i, value in enumerate(values)):
+        raise ValueError('%s do not grow by the same step per drone (%s)' % (what, ', '.join(map(str, values))))
+    return first, step
+
+
+def _sim_host(fleet, network):
+    try:
+        names = [d.name for d in fleet.drones]
+        expected = ['uav%d' % d.index for d in fleet.drones]
+        if names != expected or fleet.drones[0].index != 0:
+            raise ValueError('the host names drone i uav<i>, the fleet has %s' % ', '.join(names))
+        command_port, command_step = _step([d.command_port for d in fleet.drones], 'the commanders\' ports')
+        image_port, image_step = _step([d.image_port for d in fleet.drones], 'the image servers\' ports')
+        if len(fleet.drones) > 1 and (command_step, image_step) != (1, 1):
+            raise ValueError('the host gives drone i the ports base + i, the fleet has steps %g and %g'
+                             % (command_step, image_step))
+        rtl, rtl_step = _step([d.rtl_altitude for d in fleet.drones], 'the RTL altitudes')
+        key = _same([fleet.key_file_of(d) or '' for d in fleet.drones], 'the key files')
+        calibration = _same([d.camera.calibration or '' for d in fleet.drones], 'the camera calibrations')
+        _same([d.address for d in fleet.drones], 'the addresses')
+    except ValueError as exc:
+        raise ValueError('this fleet cannot be hosted in one process: %s; start one process set per drone '
+                         '(sim_host:=false)' % exc)
+    values = {'count': len(fleet.drones), 'commander_port': int(command_port), 'image_port': int(image_port),
+              'rtl_return_alt': float(rtl), 'rtl_return_alt_step': float(rtl_step)}
+    if not fleet.origin.auto:
+        values.update(origin_lat=fleet.origin.latitude, origin_lon=fleet.origin.longitude,
+                      origin_alt=fleet.origin.altitude)
+    if calibration:
+        values['camera_file'] = calibration
+    if key:
+        values['key_file'] = key
+    return values
+
+
 def _planner(fleet, network):
     survey, mesh = fleet.survey, fleet.mesh
     values = {'agents': fleet.names, 'agents_hover_height': survey.flight_height, 'mesh_distance': mesh.range,
@@ -225,9 +279,12 @@ DRONE_ROLES = {'mavros': _mavros, 'gscam': _gscam, 'commander': _commander, 'ima
                'drone': _drone, 'sim_drone': _sim_drone}
 GCS_ROLES = {'planner': _planner, 'controller': _controller, 'mission': _mission, 'map_builder': _map_builder,
              'origin': _origin, 'display': _display, 'net_sim': _net_sim, 'gcs': _gcs}
-ROLES = sorted(list(DRONE_ROLES) + list(GCS_ROLES))
+# roles of every drone at once (the host of a simulated fleet): no drone name, every drone's files
+FLEET_ROLES = {'sim_host': _sim_host}
+ROLES = sorted(list(DRONE_ROLES) + list(GCS_ROLES) + list(FLEET_ROLES))
 # the roles whose nodes run the signed framing (directly or in a bundle)
-SIGNED_ROLES = {'commander', 'image_publisher', 'image_subscriber', 'controller', 'drone', 'sim_drone', 'gcs'}
+SIGNED_ROLES = {'commander', 'image_publisher', 'image_subscriber', 'controller', 'drone', 'sim_drone', 'gcs',
+                'sim_host'}
 # the roles a GCS computes (it holds every drone's files, not a drone's only)
 GCS_SIDE_ROLES = set(GCS_ROLES) | {'image_subscriber'}
 
@@ -238,10 +295,11 @@ def node_parameters(fleet, role, drone_name=None, network='direct'):
     unknown role or network, a missing or unknown drone, a fleet the emulator cannot carry."""
     if network not in NETWORKS:
         raise ValueError('unknown network %r (networks: %s)' % (network, ', '.join(NETWORKS)))
-    if role in GCS_ROLES:
+    if role in GCS_ROLES or role in FLEET_ROLES:
         if drone_name is not None:
-            raise ValueError('role %s is the GCS\'s: it takes no drone name' % role)
-        return GCS_ROLES[role](fleet, network)
+            raise ValueError('role %s is the %s: it takes no drone name'
+                             % (role, 'GCS\'s' if role in GCS_ROLES else 'whole fleet\'s'))
+        return dict(GCS_ROLES, **FLEET_ROLES)[role](fleet, network)
     if role not in DRONE_ROLES:
         raise ValueError('unknown role %r (roles: %s)' % (role, ', '.join(ROLES)))
     if drone_name is None:

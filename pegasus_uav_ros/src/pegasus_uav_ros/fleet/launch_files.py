@@ -12,6 +12,9 @@ keeps the written file's path). Kinds:
 - ``drones``: ``drone.launch`` of every drone (``sim:=true``: the simulated mission on one machine); args
   ``sim``, ``output``, ``generated_dir`` (where each drone.launch writes its parameters; default the written
   file's folder) and ``insecure``.
+- ``sim_host``: every simulated drone hosted in one process, ``pegasus_sim_fleet`` (the parameters of the role
+  ``sim_host``), the drones' names, topics and ports those ``drones`` gives them with ``sim:=true``; args
+  ``output`` and ``insecure`` (the key check is the launch command's, as for the image clients).
 
 The written file is plain roslaunch XML, complete (the parameters are in it), and names its fleet file.
 """
@@ -19,9 +22,11 @@ from xml.sax.saxutils import escape, quoteattr
 
 import yaml
 
-from .launch import IMAGE_SUBSCRIBER_NODE, node_parameters
+from .launch import IMAGE_SUBSCRIBER_NODE, SIM_FLEET_NODE, node_parameters
 
-KINDS = ('image_clients', 'drones')
+KINDS = ('image_clients', 'drones', 'sim_host')
+WHAT = {'image_clients': 'one image client per drone', 'drones': 'drone.launch of every drone',
+        'sim_host': 'every simulated drone in one pegasus_sim_fleet process'}
 
 
 def _attributes(**values):
@@ -34,7 +39,7 @@ def _comment(text):
 
 
 def _header(fleet, kind, network, args):
-    what = 'one image client per drone' if kind == 'image_clients' else 'drone.launch of every drone'
+    what = WHAT[kind]
     lines = ['<launch>',
              '  <!-- Written at start by pegasus_fleet.py launch (kind %s, network %s) from the fleet file %s: %s.'
              % (kind, network, _comment(fleet.source or '(generated)'), what),
@@ -81,7 +86,20 @@ def drones_launch(fleet, network='direct'):
     return '\n'.join(lines + ['</launch>', ''])
 
 
-WRITERS = {'image_clients': image_clients_launch, 'drones': drones_launch}
+def sim_host_launch(fleet, network='direct'):
+    """Every drone of ``fleet`` simulated in one ``pegasus_sim_fleet`` process, as roslaunch XML (text)."""
+    lines = _header(fleet, 'sim_host', network, [('output', 'log'), ('insecure', 'false')])
+    parameters = yaml.safe_dump(node_parameters(fleet, 'sim_host', None, network), default_flow_style=True,
+                                width=1 << 16).strip()
+    lines += [
+        '  <node %s output="$(arg output)">' % _attributes(pkg='pegasus_uav_ros', type='pegasus_sim_fleet.py',
+                                                          name=SIM_FLEET_NODE),
+        '    <rosparam>%s</rosparam>' % escape(parameters),
+        '  </node>']
+    return '\n'.join(lines + ['</launch>', ''])
+
+
+WRITERS = {'image_clients': image_clients_launch, 'drones': drones_launch, 'sim_host': sim_host_launch}
 
 
 def launch_file(fleet, kind, network='direct'):
