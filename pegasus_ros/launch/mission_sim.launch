@@ -1,12 +1,15 @@
 <launch>
   <!-- The headless simulated mission (./pegasus mission) built on the bring-up launch files: a fleet file for
-       `count` simulated drones (pegasus_fleet.py sim, written to output_dir/fleet.yaml; or fleet_file), each
-       drone by drone.launch sim:=true (the PX4 + mavros and camera stand-ins, its commander and image server),
+       `count` simulated drones (pegasus_fleet.py sim, written to output_dir/fleet.yaml; or fleet_file), all of
+       them hosted in one process (pegasus_sim_fleet: per drone the PX4 + mavros and camera stand-ins, its
+       commander and image server, under the same names and ports; sim_host:=false: drone.launch sim:=true per
+       drone, four processes each, the thesis' layout),
        the GCS by gcs.launch (planner, controller, image clients, network status) with pegasus_mission playing
        the operator (origin, polygon, start_mission), which ends the launch when the mission is over; with
        network:=ns3 the traffic crosses the mesh emulator (pegasus_net_sim). Any count. -->
   <arg name="count" default="3" doc="simulated drones, any number"/>
   <arg name="fleet_file" default="" doc="a fleet file of simulated drones on this machine instead of count's"/>
+  <arg name="sim_host" default="true" doc="true: every simulated drone in one process (pegasus_sim_fleet); false: four processes per drone"/>
   <arg name="region_file" default="$(find pegasus_ros)/config/sample_region.yaml"/>
   <arg name="output_dir" default="$(eval optenv('ROS_HOME', env('HOME') + '/.ros') + '/pegasus_mission')"/>
   <arg name="image_dir" default="$(arg output_dir)/images"/>
@@ -26,6 +29,9 @@
   <!-- direct: UDP straight between GCS and drones; ns3: through pegasus_net_sim (the mesh emulated with ns-3,
        OLSR, nodes following the drones), as the thesis' simulation did -->
   <arg name="network" default="direct"/>
+  <!-- with ns3: the emulator's packet threads at SCHED_RR (root or CAP_SYS_NICE; else a warning), so that a
+       busy machine does not put the mesh seconds behind real time (doc/link-loss.md); 0: the normal policy -->
+  <arg name="realtime_priority" default="10" doc="0..99, the emulator's packet threads (ns3)"/>
   <!-- record:=true: a rosbag of the mission's topics (/pegasus/...: poses, states, paths, plan figures, SNR; the
        images' geotags; the origin) as <output_dir>/mission.bag, at most 512 MB -->
   <arg name="record" default="false"/>
@@ -38,6 +44,7 @@
   <arg name="_key_file" value="$(eval arg('key_file') or ('' if insecure else arg('output_dir') + '/mission.key'))"/>
   <arg name="_fleet" value="$(eval arg('fleet_file') or arg('output_dir') + '/fleet.yaml')"/>
   <arg name="_tool" value="$(find pegasus_uav_ros)/pegasus_fleet.py"/>
+  <arg name="_drones_kind" value="$(eval 'sim_host' if sim_host else 'drones')"/>
 
   <param if="$(eval arg('key_file') == '' and not insecure and fleet_file == '')" name="pegasus/key_file"
          command="$(find pegasus_uav_ros)/pegasus_keygen.py --force --parents --print-path $(arg _key_file)"/>
@@ -53,10 +60,12 @@
     <!-- gcs.launch starts it -->
     <arg name="status_node" value="false"/>
   </include>
+  <param if="$(eval network == 'ns3')" name="pegasus_net_sim/realtime_priority" value="$(arg realtime_priority)"/>
 
-  <!-- drone.launch sim:=true of every drone, written from the fleet file as the image clients are -->
+  <!-- the simulated drones, written from the fleet file as the image clients are: all in one pegasus_sim_fleet
+       process (sim_host), or drone.launch sim:=true of every drone -->
   <param name="pegasus_fleet/drones_launch"
-         command="$(arg _tool) launch $(arg _fleet) drones --out $(arg output_dir)/launch/drones.launch"/>
+         command="$(arg _tool) launch $(arg _fleet) $(arg _drones_kind) --network $(arg network) --insecure=$(arg insecure) --out $(arg output_dir)/launch/drones.launch"/>
   <include file="$(arg output_dir)/launch/drones.launch">
     <arg name="output" value="$(arg output)"/>
     <arg name="insecure" value="$(arg insecure)"/>

@@ -260,6 +260,9 @@ def test_the_known_arguments_are_the_launch_files_own(declared):
     (['mesh_distance:=-4'], 'mesh_distance:=-4 must be positive'),
     (['origin_latitude:=91'], 'origin_latitude:=91 must be within -90..90'),
     (['record:=yes'], 'record:=yes must be true or false'),
+    (['sim_host:=maybe'], 'sim_host:=maybe must be true or false'),
+    (['insecure:=yes'], 'insecure:=yes must be true or false'),
+    (['realtime_priority:=100'], 'realtime_priority:=100 must be a whole number from 0 (none) to 99'),
     (['fleet_file:=/nonexistent.yaml'], 'fleet_file:=/nonexistent.yaml: no such file'),
     (['colour:=red'], 'unknown argument colour (known: count, fleet_file, region_file'),
     (['count=3'], "'count=3' is not an argument: give name:=value"),
@@ -315,3 +318,15 @@ def test_the_check_command_writes_the_arguments_for_the_shell_and_a_banner(tmp_p
 
 def test_the_cli_refuses_an_unknown_command(capsys):
     assert cli(['colour']) == 2 and 'usage' in capsys.readouterr().err
+
+
+def test_the_console_reads_the_launch_pid_that_mission_sh_gives_it():
+    """A launch that fails at load must end the console (else ./pegasus mission waits forever): the console needs
+    the pid, which rosgraph's remappings leave out (a private parameter assignment)."""
+    import rosgraph.names
+
+    from pegasus_ros.nodes.console_node import launch_pid
+    argv = ['pegasus_console.py', '__name:=pegasus_console', '_network:=ns3', '_launch_pid:=4242', '_started:=1.5']
+    assert '_launch_pid' not in rosgraph.names.load_mappings(argv)
+    assert launch_pid(argv) == 4242
+    assert launch_pid(['pegasus_console.py']) == launch_pid(['pegasus_console.py', '_launch_pid:=x']) == 0

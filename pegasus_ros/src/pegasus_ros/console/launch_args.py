@@ -93,6 +93,12 @@ def drone_count(name, text, args, declared):
         raise ArgumentError('%s:=%s must be from 1 to %s' % (name, text, limit if limit is not None else 'any'))
 
 
+def priority(name, text, args, declared):
+    """A real-time priority: 0 (none) or 1..99 (SCHED_RR)."""
+    if not re.match(r'^\s*\d+\s*$', text) or int(text) > 99:
+        raise ArgumentError('%s:=%s must be a whole number from 0 (none) to 99' % (name, text))
+
+
 def choice(*allowed):
     def check(name, text, args, declared):
         if text not in allowed:
@@ -166,6 +172,9 @@ RULES = {
     'verbose': boolean,
     'record': boolean,
     'gui': boolean,
+    'insecure': boolean,
+    'sim_host': boolean,
+    'realtime_priority': priority,
     'key_file': existing_file,
     'fleet_file': existing_file,
 }

@@ -126,6 +126,18 @@ class ConsoleNode(object):
         return 0 if report.get('result') == 'completed' else 1
 
 
+def launch_pid(argv):
+    """The ``_launch_pid:=N`` of a command line (0 without one). Read by hand: rosgraph's load_mappings skips
+    private parameter assignments (``_name:=value``), so it never gives it."""
+    for arg in argv:
+        if arg.startswith('_launch_pid:='):
+            try:
+                return int(arg.split(':=', 1)[1])
+            except ValueError:
+                return 0
+    return 0
+
+
 def wait_for_master(pid):
     """Wait for the ROS master while the launch process ``pid`` (0: any) runs; False if it ended first."""
     while not rosgraph.is_master_online():
@@ -138,11 +150,7 @@ def wait_for_master(pid):
 def main():
     # the master is not up yet when ./pegasus mission starts the console: wait for it (while the launch runs)
     # before rospy, which needs it; ~launch_pid is read from the command line's _launch_pid:= for that
-    mappings = rosgraph.names.load_mappings(sys.argv)
-    try:
-        pid = int(mappings.get('_launch_pid', 0))
-    except ValueError:
-        pid = 0
+    pid = launch_pid(sys.argv)
     display = Display(sys.stdout)
     try:
         master_up = wait_for_master(pid)
