@@ -1,29 +1,31 @@
 #!/usr/bin/env python3
-"""Fleet benchmark (issue 16): 1, 3, 5 and 10 simulated drones through the ns-3 mesh emulator, in real time.
+"""Fleet benchmark (issue 16): 1, 3, 5 and 10 simulated drones flying the simulated mission through the ns-3 mesh
+emulator, in real time, as ``./pegasus mission`` flies it (pegasus_ros/launch/mission_sim.launch: the fleet
+file, the drones, the GCS with the planner, pegasus_mission playing the operator, signed with a fresh key).
 
-Each drone gets the same number of viewpoints (``--viewpoints``): drone i flies column x = 6 i m, viewpoints 6 m
-apart northwards, so the region grows with the fleet and the line of drones stays a connected relay chain back
-to the station at the origin (neighbours 6 m apart, altitudes staggered 2 m). The script plays the operator
-(map origin, paths, start_mission_no_plan) and prints one row per fleet size:
+Each fleet size gets a region sized to keep each drone busy for the same number of viewpoints on average
+(``--viewpoints``, at the fleet's 10 m grid): a rectangle of ``count * viewpoints`` cells, as square as whole cells
+allow, the station at its corner (0, 0); the planner shares it out. One row per fleet size:
 
-- mission time (start_mission_no_plan to the report), result, drones lost, images taken / viewpoints;
+- mission time (the mission runner's start to its report), result, drones lost, images saved / viewpoints planned;
 - CPU (percent of one core, averaged over the mission) and peak memory (RSS) of every process, grouped by
-  component (sim_fleet or sim_uav + sim_camera + commander + image_publisher, image clients, net_sim, controller,
-  the rest) and in total;
-- heartbeat round trips (the controller's, p50 / p95 over every drone), setpoint rate at the vehicles (lowest
-  mean over the drones in RUN, seen on ``uavN/mavros/setpoint_position/local``) and longest gap, the emulator's
-  lag behind the wall clock (p95 / max of its scheduler lag) and the lag of datagrams entering it (p95).
+  component (the node name: sim_fleet, or sim_uav + sim_camera + commander + image_publisher with
+  ``--processes``; image_subscriber, net_sim, controller, planner, mission, ...) and in total;
+- heartbeat round trips (the controller's, p50 / p95, the worst drone), the setpoint rate at the vehicles (the
+  lowest mean over the drones in RUN, seen on ``uavN/mavros/setpoint_position/local``) and the longest gap, the
+  emulator's lag behind the wall clock (p95 / max of its scheduler lag) and the lag of datagrams entering it (p95).
 
-``--host`` (default) hosts the drones in one pegasus_sim_fleet process; ``--processes`` starts four processes
-per drone as the mission launch did. Starts its own roscore on a free port; run it in a private network namespace:
+``--host`` (default) hosts the drones in one pegasus_sim_fleet process (``sim_host:=true``); ``--processes``
+starts four processes per drone (``sim_host:=false``, the thesis' layout). Starts its own roscore on a free port;
+run it in a private network namespace, nice'd:
 
-  unshare -n bash -c 'ip link set lo up && ./pegasus env python pegasus_ros/benchmarks/fleet_benchmark.py'
-  ... fleet_benchmark.py --counts 10 --viewpoints 2     # the short 10-drone mission of the test command
+  unshare -n bash -c 'ip link set lo up && nice ./pegasus env python pegasus_ros/benchmarks/fleet_benchmark.py'
 
 Exit status 0 when every mission completed with every viewpoint imaged and no drone lost.
 """
 import argparse
 import collections
+import dataclasses
 import json
 import math
 import os
@@ -38,15 +40,11 @@ import time
 
 import rosgraph
 import rospy
+import yaml
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
-from std_msgs.msg import Bool, String
-from std_srvs.srv import Trigger
+from std_msgs.msg import String
 
-from pegasus_ros.motion.poses import Pose, pose_to_msg
-
-SPACING = 6.0      # m between columns and between viewpoints
-HOVER = 30.0       # m, drone 0 (the thesis' simulation)
+GRID = 10.0        # m, the simulated fleet's grid (pegasus_fleet.py sim)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 PAGE = os.sysconf('SC_PAGE_SIZE')
 
@@ -64,9 +62,25 @@ def percentile(values, q):
     return ordered[min(len(ordered) - 1, max(0, int(math.ceil(q / 100.0 * len(ordered))) - 1))]
 
 
-def paths_for(count, viewpoints):
-    """{uavN: [(x, y)]}: column x = 6 N, viewpoints 6 m apart from y = 6 m."""
-    return {'uav%d' % i: [(SPACING * i, SPACING * (k + 1)) for k in range(viewpoints)] for i in range(count)}
+def region_for(count, viewpoints):
+    """The corners of a rectangle of ``count * viewpoints`` grid cells, columns x rows as square as whole cells
+    allow (the most columns not above the square root's ceiling that divide the number), from the corner (0, 0)."""
+    cells = count * viewpoints
+    columns = max(c for c in range(1, int(math.ceil(math.sqrt(cells))) + 1) if cells % c == 0)
+    rows = cells // columns
+    width, height = GRID * max(columns, rows), GRID * min(columns, rows)
+    return [[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]]
+
+
+def planned_viewpoints(output_dir, polygon):
+    """The viewpoints the mission's planner plans over ``polygon`` with the parameters of the fleet it wrote."""
+    from pegasus_ros.planning.config import PlannerConfig
+    from pegasus_ros.planning.planner import plan_coverage
+    from pegasus_uav_ros.fleet import load_fleet, node_parameters
+    fleet = load_fleet(os.path.join(output_dir, 'fleet.yaml'))
+    fields = {f.name for f in dataclasses.fields(PlannerConfig)}
+    config = PlannerConfig(**{k: v for k, v in node_parameters(fleet, 'planner').items() if k in fields})
+    return plan_coverage(polygon, config).viewpoints
 
 
 # --- processes ----------------------------------------------------------------------------------------------
@@ -165,35 +179,33 @@ class ProcessSampler(object):
                 for name, v in sorted(groups.items())}
 
 
-# --- the operator -------------------------------------------------------------------------------------------
-class Operator(object):
-    """Publishes the origin and the paths, starts the mission, collects what the benchmark reports."""
+# --- what the mission shows on ROS ---------------------------------------------------------------------------
+class Watcher(object):
+    """Collects the mission's states, the emulator's statistics and the setpoints reaching each vehicle in RUN."""
 
     def __init__(self, count):
-        self.count = count
         self.lock = threading.Lock()
-        self.states, self.net, self.ready = [], [], False
+        self.states, self.net = [], []
+        self.running_since = None
         self.setpoints = collections.defaultdict(list)
         self.subscribers = [
             rospy.Subscriber('/pegasus/mission/state', String, self._on_state, queue_size=50),
-            rospy.Subscriber('/pegasus_net_sim/statistics', String, self._on_net, queue_size=5),
-            rospy.Subscriber('/pegasus_net_sim/ready', Bool, self._on_ready, queue_size=1)]
+            rospy.Subscriber('/pegasus_net_sim/statistics', String, self._on_net, queue_size=5)]
         for i in range(count):
             name = 'uav%d' % i
             self.subscribers.append(rospy.Subscriber('/%s/mavros/setpoint_position/local' % name, PoseStamped,
                                                      self._setpoint(name), queue_size=50))
-        self.publishers = []
 
     def _on_state(self, msg):
+        state = json.loads(msg.data)
         with self.lock:
-            self.states.append(json.loads(msg.data))
+            self.states.append(state)
+            if self.running_since is None and state.get('state') not in (None, 'IDLE'):
+                self.running_since = time.monotonic()
 
     def _on_net(self, msg):
         with self.lock:
             self.net.append(json.loads(msg.data))
-
-    def _on_ready(self, msg):
-        self.ready = bool(msg.data)
 
     def _setpoint(self, name):
         def on_setpoint(_msg):
@@ -201,36 +213,6 @@ class Operator(object):
             if state == 'RUN':
                 self.setpoints[name].append(time.monotonic())
         return on_setpoint
-
-    def wait(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline or rospy.is_shutdown():
-                raise RuntimeError('timed out after %.0f s waiting for %s' % (timeout, what))
-            time.sleep(0.2)
-
-    def run(self, paths, timeout):
-        self.wait(lambda: self.ready, 180, 'the emulator to be ready')
-        origin = PoseStamped()
-        origin.header.frame_id = '/far_field'
-        origin.pose.position.y, origin.pose.position.x, origin.pose.position.z = 14.081104, 100.612743, 7.0
-        pub = rospy.Publisher('/local_xy_origin', PoseStamped, queue_size=1, latch=True)
-        pub.publish(origin)
-        self.publishers.append(pub)
-        for name, points in sorted(paths.items(), key=lambda kv: int(kv[0][3:])):
-            path = Path()
-            path.header.frame_id = 'pegasus_map'
-            path.poses = [pose_to_msg(Pose(x, y, HOVER, 0.0), 'pegasus_map') for x, y in points]
-            pub = rospy.Publisher('/pegasus/%s/path' % name, Path, queue_size=1, latch=True)
-            pub.publish(path)
-            self.publishers.append(pub)
-        rospy.wait_for_service('/start_mission_no_plan', timeout=120)
-        start = rospy.ServiceProxy('/start_mission_no_plan', Trigger)
-        self.wait(lambda: start().success, 120, 'start_mission_no_plan to be accepted')
-        started = time.monotonic()
-        self.wait(lambda: self.states and self.states[-1].get('state') == 'IDLE' and self.states[-1].get('report'),
-                  timeout, 'the mission report')
-        return self.states[-1]['report'], time.monotonic() - started
 
     def setpoint_figures(self):
         rates, gaps = [], []
@@ -243,43 +225,56 @@ class Operator(object):
     def close(self):
         for sub in self.subscribers:
             sub.unregister()
-        for pub in self.publishers:
-            pub.unregister()
 
 
-def run_one(count, viewpoints, host, workdir, timeout):
-    paths = paths_for(count, viewpoints)
-    image_dir = os.path.join(workdir, 'images-%d' % count)
-    agents = '[%s]' % ', '.join('[uav%d, [127.0.0.1, %d], %d]' % (i, 3444 + i, 6444 + i) for i in range(count))
-    launch = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'launch', 'fleet_benchmark.launch')
+def run_one(count, viewpoints, host, workdir, timeout, port):
+    """One mission of ``count`` drones through mission_sim.launch (its own output folder); its row."""
+    output_dir = os.path.join(workdir, 'mission-%d' % count)
+    os.makedirs(output_dir)
+    polygon = region_for(count, viewpoints)
+    region_file = os.path.join(workdir, 'region-%d.yaml' % count)
+    with open(region_file, 'w') as stream:
+        yaml.safe_dump({'frame_id': 'pegasus_map', 'polygon': polygon}, stream)
     log = open(os.path.join(workdir, 'roslaunch-%d.log' % count), 'w')
-    process = subprocess.Popen(['roslaunch', launch, 'count:=%d' % count, 'agents:=%s' % agents,
-                                'host:=%s' % ('true' if host else 'false'), 'image_dir:=%s' % image_dir,
-                                'statistics_prefix:=%s' % os.path.join(workdir, 'network-%d' % count)],
+    process = subprocess.Popen(['roslaunch', '-p', str(port), 'pegasus_ros', 'mission_sim.launch',
+                                'count:=%d' % count, 'network:=ns3', 'region_file:=%s' % region_file,
+                                'output_dir:=%s' % output_dir, 'sim_host:=%s' % ('true' if host else 'false'),
+                                'mission_timeout:=%d' % timeout],
                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    operator = Operator(count)
+    watcher = Watcher(count)
     sampler = ProcessSampler(process.pid)
+    report_file = os.path.join(output_dir, 'mission_report.json')
     try:
-        operator.wait(lambda: operator.ready, 240, 'the emulator to be ready')
         sampler.start()
-        report, mission_time = operator.run(paths, timeout)
+        deadline = time.monotonic() + timeout + 300
+        while process.poll() is None and not os.path.exists(report_file):
+            if time.monotonic() > deadline:
+                raise RuntimeError('%d drones: no mission report within %.0f s' % (count, timeout + 300))
+            time.sleep(0.5)
+        ended = time.monotonic()
         components = sampler.finish()
     finally:
-        operator.close()
-        os.killpg(process.pid, signal.SIGINT)
+        watcher.close()
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGINT)
         try:
             process.wait(60)
         except subprocess.TimeoutExpired:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait()
         log.close()
-    rtts = [a['heartbeat_rtt_ms'] for a in report['agents'].values() if a['heartbeat_rtt_ms']['samples']]
-    rate, gap = operator.setpoint_figures()
-    lag = (operator.net[-1] if operator.net else {}).get('realtime_lag', {})
-    images = sum(a['images'] for a in report['agents'].values())
-    return dict(count=count, result=report['result'], lost=report['lost'], mission_s=round(mission_time, 1),
-                images=images, viewpoints=count * viewpoints,
-                images_failed=sum(a['images_failed'] for a in report['agents'].values()),
+    with open(report_file) as stream:
+        report = json.load(stream)
+    agents = report.get('agents') or {}
+    rtts = [a['heartbeat_rtt_ms'] for a in agents.values() if a['heartbeat_rtt_ms']['samples']]
+    rate, gap = watcher.setpoint_figures()
+    lag = (watcher.net[-1] if watcher.net else {}).get('realtime_lag', {})
+    started = watcher.running_since or sampler.started
+    planned = len(planned_viewpoints(output_dir, polygon))
+    images = [name for name in os.listdir(os.path.join(output_dir, 'images')) if name.endswith('.jpeg')]
+    return dict(count=count, result=report['result'], lost=report.get('lost', []), mission_s=round(ended - started, 1),
+                images=len(images), viewpoints=planned,
+                images_failed=sum(a['images_failed'] for a in agents.values()),
                 cpu_percent=round(sum(c['cpu_percent'] for c in components.values()), 1),
                 rss_mb=round(sum(c['rss_mb'] for c in components.values()), 1),
                 processes=sum(c['processes'] for c in components.values()), components=components,
@@ -287,22 +282,24 @@ def run_one(count, viewpoints, host, workdir, timeout):
                 rtt_p95_ms=max([r['p95_ms'] for r in rtts] or [float('nan')]),
                 setpoint_hz_min=round(rate, 1), setpoint_gap_max_s=round(gap, 3),
                 lag_p95_ms=lag.get('scheduler', {}).get('p95_ms'), lag_max_ms=lag.get('scheduler', {}).get('max_ms'),
-                datagram_lag_p95_ms=lag.get('datagrams', {}).get('p95_ms'), reason=report['reason'])
+                datagram_lag_p95_ms=lag.get('datagrams', {}).get('p95_ms'), reason=report.get('reason'),
+                region_m='%.0f x %.0f' % (polygon[2][0], polygon[2][1]))
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--counts', type=int, nargs='+', default=[1, 3, 5, 10])
-    parser.add_argument('--viewpoints', type=int, default=6, help='viewpoints per drone')
+    parser.add_argument('--viewpoints', type=int, default=6, help='viewpoints per drone (on average)')
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument('--host', dest='host', action='store_true', default=True,
-                      help='drones in one pegasus_sim_fleet process (default)')
-    mode.add_argument('--processes', dest='host', action='store_false', help='four processes per drone')
-    parser.add_argument('--timeout', type=float, default=900.0, help='s per mission')
+                      help='drones in one pegasus_sim_fleet process (sim_host:=true, default)')
+    mode.add_argument('--processes', dest='host', action='store_false',
+                      help='four processes per drone (sim_host:=false)')
+    parser.add_argument('--timeout', type=int, default=900, help='s per mission (the mission runner\'s)')
     parser.add_argument('--json', help='also write the rows here')
     args = parser.parse_args()
-    if not all(1 <= c <= 50 for c in args.counts) or not 1 <= args.viewpoints <= 50:
-        parser.error('counts must be 1..50 and viewpoints 1..50')
+    if not all(1 <= c <= 50 for c in args.counts) or not 1 <= args.viewpoints <= 50 or args.timeout < 60:
+        parser.error('counts must be 1..50, viewpoints 1..50 and the timeout at least 60 s')
 
     port = free_port()
     os.environ['ROS_MASTER_URI'] = 'http://127.0.0.1:%d' % port
@@ -310,7 +307,8 @@ def main():
     os.environ['ROS_LOG_DIR'] = os.path.join(workdir, 'logs')
     core = subprocess.Popen(['roscore', '-p', str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    rows = []
+    rows, loads = [], []
+    started = time.strftime('%Y-%m-%d %H:%M')
     try:
         deadline = time.monotonic() + 30
         while True:
@@ -323,7 +321,9 @@ def main():
                 time.sleep(0.5)
         rospy.init_node('fleet_benchmark', disable_signals=True)
         for count in args.counts:
-            row = run_one(count, args.viewpoints, args.host, workdir, args.timeout)
+            loads.append(os.getloadavg()[0])
+            row = run_one(count, args.viewpoints, args.host, workdir, args.timeout, port)
+            loads.append(os.getloadavg()[0])
             rows.append(row)
             print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s' % (
                 count, row['result'], row['mission_s'], row['images'], row['viewpoints'], row['lost']), flush=True)
@@ -331,18 +331,20 @@ def main():
         os.killpg(core.pid, signal.SIGINT)
         core.wait(30)
 
-    print('\nfleet benchmark %s on %s (%s, %d cores, load %.1f), %s, %d viewpoints per drone, outputs in %s'
-          % (time.strftime('%Y-%m-%d %H:%M'), platform.node(), platform.machine(), os.cpu_count(),
-             os.getloadavg()[0], 'one host process' if args.host else 'four processes per drone', args.viewpoints,
+    print('\nfleet benchmark %s to %s on %s (%s, %d cores, load average %.1f-%.1f), mission_sim.launch network:=ns3, '
+          '%s, %d viewpoints per drone, outputs in %s'
+          % (started, time.strftime('%H:%M'), platform.node(), platform.machine(), os.cpu_count(), min(loads),
+             max(loads), 'one host process (sim_host)' if args.host else 'four processes per drone', args.viewpoints,
              workdir))
-    header = ('drones', 'result', 'lost', 'mission s', 'images', 'procs', 'CPU %', 'RSS MB', 'RTT p50 ms',
-              'RTT p95 ms', 'setpoint Hz (min)', 'setpoint gap s', 'lag p95 ms', 'lag max ms', 'datagram lag p95 ms')
+    header = ('drones', 'region m', 'result', 'lost', 'mission s', 'images', 'procs', 'CPU %', 'RSS MB',
+              'RTT p50 ms', 'RTT p95 ms', 'setpoint Hz (min)', 'setpoint gap s', 'lag p95 ms', 'lag max ms',
+              'datagram lag p95 ms')
     print('| ' + ' | '.join(header) + ' |')
     print('|' + '---|' * len(header))
     for r in rows:
-        print('| %d | %s | %d | %.0f | %d/%d | %d | %.0f | %.0f | %s | %s | %s | %s | %s | %s | %s |' % (
-            r['count'], r['result'], len(r['lost']), r['mission_s'], r['images'], r['viewpoints'], r['processes'],
-            r['cpu_percent'], r['rss_mb'], r['rtt_p50_ms'], r['rtt_p95_ms'], r['setpoint_hz_min'],
+        print('| %d | %s | %s | %d | %.0f | %d/%d | %d | %.0f | %.0f | %s | %s | %s | %s | %s | %s | %s |' % (
+            r['count'], r['region_m'], r['result'], len(r['lost']), r['mission_s'], r['images'], r['viewpoints'],
+            r['processes'], r['cpu_percent'], r['rss_mb'], r['rtt_p50_ms'], r['rtt_p95_ms'], r['setpoint_hz_min'],
             r['setpoint_gap_max_s'], r['lag_p95_ms'], r['lag_max_ms'], r['datagram_lag_p95_ms']))
     print('\nper component (CPU % of one core, peak RSS MB, processes):')
     for r in rows:
