@@ -195,17 +195,28 @@ def test_the_gcs_runs_the_planner_the_controller_an_image_client_per_drone_and_t
 
 # -- the simulated mission -----------------------------------------------------------------------------------------
 
-def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp_path):
+@pytest.mark.parametrize('sim_host', [True, False])
+def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp_path, sim_host):
+    """By default every simulated drone is hosted in one pegasus_sim_fleet process; sim_host:=false starts
+    drone.launch sim:=true per drone. Either way the same ports, proxy table and key."""
     count = 7
-    resolved = resolve(MISSION_LAUNCH, ['count:=%d' % count, 'network:=ns3', 'output_dir:=%s' % tmp_path])
+    resolved = resolve(MISSION_LAUNCH, ['count:=%d' % count, 'network:=ns3', 'output_dir:=%s' % tmp_path]
+                       + ([] if sim_host else ['sim_host:=false']))
     assert resolved.error is None, resolved.error
     names = ['uav%d' % i for i in range(count)]
-    per_drone = ['pegasus_sim_uav', 'pegasus_sim_camera', 'pegasus_commander', 'pegasus_image_publisher',
-                 'pegasus_image_subscriber']
+    per_drone = ['pegasus_image_subscriber'] + ([] if sim_host else [
+        'pegasus_sim_uav', 'pegasus_sim_camera', 'pegasus_commander', 'pegasus_image_publisher'])
     assert set(resolved.nodes) == {'/%s/%s' % (n, node) for n in names for node in per_drone} | {
         '/pegasus_net_sim', '/pegasus_planner', '/pegasus_controller', '/pegasus_network_status_util_node',
-        '/pegasus_mission'}
+        '/pegasus_mission'} | ({'/pegasus_sim_fleet'} if sim_host else set())
+    assert resolved.private('/pegasus_net_sim')['realtime_priority'] == 10
     fleet = load_fleet(os.path.join(str(tmp_path), 'fleet.yaml'))
+    key = os.path.join(str(tmp_path), 'mission.key')
+    if sim_host:  # drone i of the host: the ports of the fleet's drone i, the run's key
+        host = resolved.private('/pegasus_sim_fleet')
+        assert (host['count'], host['key_file']) == (count, key)
+        assert [host['commander_port'] + i for i in range(count)] == [d.command_port for d in fleet.drones]
+        assert [host['image_port'] + i for i in range(count)] == [d.image_port for d in fleet.drones]
     assert fleet.names == names
     emulator = resolved.private('/pegasus_net_sim')
     assert emulator['drones'] == names
@@ -216,22 +227,23 @@ def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp
         link = links[drone.name]
         # the controller sends to the emulator, which delivers to the commander's port, and back
         assert controller['agents'][i] == [drone.name, ['127.0.0.1', link.station_control], drone.gcs_command_port]
-        assert table[(drone.name, link.drone_control)]['peer_port'] == drone.command_port == \
-            resolved.private('/%s/pegasus_commander' % drone.name)['udp_port']
+        assert table[(drone.name, link.drone_control)]['peer_port'] == drone.command_port
         assert table[('control_station', link.station_control)]['peer_port'] == drone.gcs_command_port
         client = resolved.private('/%s/pegasus_image_subscriber' % drone.name)
         assert client['agent_remote_port'] == link.station_image
-        assert table[(drone.name, link.drone_image)]['peer_port'] == \
-            resolved.private('/%s/pegasus_image_publisher' % drone.name)['udp_port']
-        check_drone_wiring(resolved, drone.name)
+        assert table[(drone.name, link.drone_image)]['peer_port'] == drone.image_port
+        if not sim_host:
+            assert resolved.private('/%s/pegasus_commander' % drone.name)['udp_port'] == drone.command_port
+            assert resolved.private('/%s/pegasus_image_publisher' % drone.name)['udp_port'] == drone.image_port
+            check_drone_wiring(resolved, drone.name)
     assert resolved.private('/pegasus_mission')['ready_topic'] == '/pegasus_net_sim/ready'
     assert resolved.private('/pegasus_net_sim')['statistics_prefix'] == os.path.join(str(tmp_path), 'network')
     # signed: a fresh key of this run (mode 0600) in the output folder, the fleet's, every endpoint's
-    key = os.path.join(str(tmp_path), 'mission.key')
     assert fleet.key_file == key and os.stat(key).st_mode & 0o777 == 0o600
     assert controller['key_file'] == key
-    assert {resolved.private('/%s/%s' % (n, node))['key_file'] for n in names
-            for node in ('pegasus_commander', 'pegasus_image_publisher', 'pegasus_image_subscriber')} == {key}
+    nodes = ('pegasus_image_subscriber',) if sim_host else (
+        'pegasus_commander', 'pegasus_image_publisher', 'pegasus_image_subscriber')
+    assert {resolved.private('/%s/%s' % (n, node))['key_file'] for n in names for node in nodes} == {key}
 
 
 def test_every_argument_of_the_simulated_mission_still_reaches_its_node(tmp_path):
@@ -250,10 +262,10 @@ def test_every_argument_of_the_simulated_mission_still_reaches_its_node(tmp_path
     assert (mission['origin_latitude'], mission['origin_longitude'], mission['origin_altitude']) == (47.4, 8.5, 410.0)
     assert (mission['region_file'], mission['image_dir'], mission['mission_timeout']) == \
         ('/srv/region.yaml', '/srv/images', 600)
-    simulated = resolved.private('/uav1/pegasus_sim_uav')
+    simulated = resolved.private('/pegasus_sim_fleet')
     assert (simulated['origin_lat'], simulated['origin_lon']) == (47.4, 8.5)  # the simulated world moves along
     assert resolved.private('/uav1/pegasus_image_subscriber')['save_directory'] == '/srv/images'
-    assert resolved.node('/uav0/pegasus_commander')['output'] == 'screen'
+    assert resolved.node('/pegasus_sim_fleet')['output'] == 'screen'
 
 
 def test_the_simulated_mission_flies_a_fleet_file_of_any_names(tmp_path):
@@ -263,8 +275,12 @@ def test_the_simulated_mission_flies_a_fleet_file_of_any_names(tmp_path):
         drone['name'] = name
     fleet_file = tmp_path / 'survey.yaml'
     fleet_file.write_text(yaml.safe_dump(document))
+    # the host names its drones uav<i>: such a fleet is refused at load (pegasus_fleet.py says why and to give
+    # sim_host:=false), and flies with one process set per drone
+    refused = resolve(MISSION_LAUNCH, ['fleet_file:=%s' % fleet_file, 'output_dir:=%s' % tmp_path, 'insecure:=true'])
+    assert refused.error is not None and 'pegasus_fleet/drones_launch' in refused.error
     resolved = resolve(MISSION_LAUNCH, ['fleet_file:=%s' % fleet_file, 'count:=9', 'output_dir:=%s' % tmp_path,
-                                        'insecure:=true'])
+                                        'insecure:=true', 'sim_host:=false'])
     assert resolved.error is None, resolved.error
     assert {n.split('/')[1] for n in resolved.nodes if n.count('/') == 2} == {'alpha', 'bravo'}
     assert resolved.private('/pegasus_planner')['agents'] == ['alpha', 'bravo']

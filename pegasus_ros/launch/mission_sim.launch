@@ -9,7 +9,6 @@
        network:=ns3 the traffic crosses the mesh emulator (pegasus_net_sim). Any count. -->
   <arg name="count" default="3" doc="simulated drones, any number"/>
   <arg name="fleet_file" default="" doc="a fleet file of simulated drones on this machine instead of count's"/>
-  <arg name="sim_host" default="true" doc="true: every simulated drone in one process (pegasus_sim_fleet); false: four processes per drone"/>
   <arg name="region_file" default="$(find pegasus_ros)/config/sample_region.yaml"/>
   <arg name="output_dir" default="$(eval optenv('ROS_HOME', env('HOME') + '/.ros') + '/pegasus_mission')"/>
   <arg name="image_dir" default="$(arg output_dir)/images"/>
@@ -41,6 +40,9 @@
        unauthenticated MD5 framing. A fleet_file has its own key_file (or needs insecure:=true). -->
   <arg name="key_file" default="" doc="signing key file; empty: a fresh one per run, output_dir/mission.key"/>
   <arg name="insecure" default="false" doc="true: no key, the original MD5 framing"/>
+  <!-- true: every simulated drone hosted in one pegasus_sim_fleet process (the fleet must be one it can host:
+       drones uav<i>, ports base + i, one key); false: drone.launch sim:=true per drone, four processes each -->
+  <arg name="sim_host" default="true" doc="true: every simulated drone in one process (pegasus_sim_fleet); false: four processes per drone"/>
   <arg name="_key_file" value="$(eval arg('key_file') or ('' if insecure else arg('output_dir') + '/mission.key'))"/>
   <arg name="_fleet" value="$(eval arg('fleet_file') or arg('output_dir') + '/fleet.yaml')"/>
   <arg name="_tool" value="$(find pegasus_uav_ros)/pegasus_fleet.py"/>
