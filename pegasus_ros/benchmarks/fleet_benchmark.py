@@ -7,7 +7,8 @@ Each fleet size gets a region sized to keep each drone busy for the same number 
 (``--viewpoints``, at the fleet's 10 m grid): a rectangle of ``count * viewpoints`` cells, as square as whole cells
 allow, the station at its corner (0, 0); the planner shares it out. One row per fleet size:
 
-- mission time (the mission runner's start to its report), result, drones lost, images saved / viewpoints planned;
+- the plan's viewpoints (those out of the fleet's reach), mission time (the mission runner's start to its report),
+  result, drones lost, images saved / expected (one per pose of the plan: a relay pose may revisit a viewpoint);
 - CPU (percent of one core, averaged over the mission) and peak memory (RSS) of every process, grouped by
   component (the node name: sim_fleet, or sim_uav + sim_camera + commander + image_publisher with
   ``--processes``; image_subscriber, net_sim, controller, planner, mission, ...) and in total;
@@ -25,7 +26,6 @@ Exit status 0 when every mission completed with every viewpoint imaged and no dr
 """
 import argparse
 import collections
-import dataclasses
 import json
 import math
 import os
@@ -70,17 +70,6 @@ def region_for(count, viewpoints):
     rows = cells // columns
     width, height = GRID * max(columns, rows), GRID * min(columns, rows)
     return [[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]]
-
-
-def planned_viewpoints(output_dir, polygon):
-    """The viewpoints the mission's planner plans over ``polygon`` with the parameters of the fleet it wrote."""
-    from pegasus_ros.planning.config import PlannerConfig
-    from pegasus_ros.planning.planner import plan_coverage
-    from pegasus_uav_ros.fleet import load_fleet, node_parameters
-    fleet = load_fleet(os.path.join(output_dir, 'fleet.yaml'))
-    fields = {f.name for f in dataclasses.fields(PlannerConfig)}
-    config = PlannerConfig(**{k: v for k, v in node_parameters(fleet, 'planner').items() if k in fields})
-    return plan_coverage(polygon, config).viewpoints
 
 
 # --- processes ----------------------------------------------------------------------------------------------
@@ -270,10 +259,12 @@ def run_one(count, viewpoints, host, workdir, timeout, port):
     rate, gap = watcher.setpoint_figures()
     lag = (watcher.net[-1] if watcher.net else {}).get('realtime_lag', {})
     started = watcher.running_since or sampler.started
-    planned = len(planned_viewpoints(output_dir, polygon))
+    with open(os.path.join(output_dir, 'plan.json')) as stream:
+        plan = json.load(stream)['stats']  # the mission's own plan: viewpoints, unreachable, images expected
     images = [name for name in os.listdir(os.path.join(output_dir, 'images')) if name.endswith('.jpeg')]
     return dict(count=count, result=report['result'], lost=report.get('lost', []), mission_s=round(ended - started, 1),
-                images=len(images), viewpoints=planned,
+                images=len(images), images_expected=plan['images_expected'], viewpoints=plan['viewpoints'],
+                unreachable=plan['unreachable'],
                 images_failed=sum(a['images_failed'] for a in agents.values()),
                 cpu_percent=round(sum(c['cpu_percent'] for c in components.values()), 1),
                 rss_mb=round(sum(c['rss_mb'] for c in components.values()), 1),
@@ -326,7 +317,8 @@ def main():
             loads.append(os.getloadavg()[0])
             rows.append(row)
             print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s' % (
-                count, row['result'], row['mission_s'], row['images'], row['viewpoints'], row['lost']), flush=True)
+                count, row['result'], row['mission_s'], row['images'], row['images_expected'], row['lost']),
+                flush=True)
     finally:
         os.killpg(core.pid, signal.SIGINT)
         core.wait(30)
@@ -336,14 +328,16 @@ def main():
           % (started, time.strftime('%H:%M'), platform.node(), platform.machine(), os.cpu_count(), min(loads),
              max(loads), 'one host process (sim_host)' if args.host else 'four processes per drone', args.viewpoints,
              workdir))
-    header = ('drones', 'region m', 'result', 'lost', 'mission s', 'images', 'procs', 'CPU %', 'RSS MB',
+    header = ('drones', 'region m', 'viewpoints (unreachable)', 'result', 'lost', 'mission s', 'images / expected',
+              'procs', 'CPU %', 'RSS MB',
               'RTT p50 ms', 'RTT p95 ms', 'setpoint Hz (min)', 'setpoint gap s', 'lag p95 ms', 'lag max ms',
               'datagram lag p95 ms')
     print('| ' + ' | '.join(header) + ' |')
     print('|' + '---|' * len(header))
     for r in rows:
-        print('| %d | %s | %s | %d | %.0f | %d/%d | %d | %.0f | %.0f | %s | %s | %s | %s | %s | %s | %s |' % (
-            r['count'], r['region_m'], r['result'], len(r['lost']), r['mission_s'], r['images'], r['viewpoints'],
+        print('| %d | %s | %d (%d) | %s | %d | %.0f | %d/%d | %d | %.0f | %.0f | %s | %s | %s | %s | %s | %s | %s |' % (
+            r['count'], r['region_m'], r['viewpoints'], r['unreachable'], r['result'], len(r['lost']), r['mission_s'],
+            r['images'], r['images_expected'],
             r['processes'], r['cpu_percent'], r['rss_mb'], r['rtt_p50_ms'], r['rtt_p95_ms'], r['setpoint_hz_min'],
             r['setpoint_gap_max_s'], r['lag_p95_ms'], r['lag_max_ms'], r['datagram_lag_p95_ms']))
     print('\nper component (CPU % of one core, peak RSS MB, processes):')
@@ -353,7 +347,7 @@ def main():
     if args.json:
         with open(args.json, 'w') as stream:
             json.dump(rows, stream, indent=2)
-    ok = all(r['result'] == 'completed' and not r['lost'] and r['images'] == r['viewpoints'] for r in rows)
+    ok = all(r['result'] == 'completed' and not r['lost'] and r['images'] == r['images_expected'] for r in rows)
     return 0 if ok else 1
 
 
