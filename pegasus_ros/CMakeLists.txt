@@ -15,6 +15,7 @@ catkin_install_python(PROGRAMS
   scripts/pegasus_mission.py
   scripts/pegasus_controller.py
   scripts/pegasus_image_subscriber.py
+  scripts/pegasus_image_clients.py
   scripts/pegasus_net_sim.py
   scripts/pegasus_network_status_util_node.py
   scripts/pegasus_image_rectify.py

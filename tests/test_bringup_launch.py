@@ -197,18 +197,24 @@ def test_the_gcs_runs_the_planner_the_controller_an_image_client_per_drone_and_t
 
 @pytest.mark.parametrize('sim_host', [True, False])
 def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp_path, sim_host):
-    """By default every simulated drone is hosted in one pegasus_sim_fleet process; sim_host:=false starts
-    drone.launch sim:=true per drone. Either way the same ports, proxy table and key."""
+    """By default every simulated drone is hosted in one pegasus_sim_fleet process and the GCS's image clients in
+    one pegasus_image_clients process; sim_host:=false starts drone.launch sim:=true and an image client per drone.
+    Either way the same ports, proxy table and key."""
     count = 7
     resolved = resolve(MISSION_LAUNCH, ['count:=%d' % count, 'network:=ns3', 'output_dir:=%s' % tmp_path]
                        + ([] if sim_host else ['sim_host:=false']))
     assert resolved.error is None, resolved.error
     names = ['uav%d' % i for i in range(count)]
-    per_drone = ['pegasus_image_subscriber'] + ([] if sim_host else [
-        'pegasus_sim_uav', 'pegasus_sim_camera', 'pegasus_commander', 'pegasus_image_publisher'])
+    per_drone = [] if sim_host else ['pegasus_sim_uav', 'pegasus_sim_camera', 'pegasus_commander',
+                                     'pegasus_image_publisher', 'pegasus_image_subscriber']
     assert set(resolved.nodes) == {'/%s/%s' % (n, node) for n in names for node in per_drone} | {
         '/pegasus_net_sim', '/pegasus_planner', '/pegasus_controller', '/pegasus_network_status_util_node',
-        '/pegasus_mission'} | ({'/pegasus_sim_fleet'} if sim_host else set())
+        '/pegasus_mission'} | ({'/pegasus_sim_fleet', '/pegasus_image_clients'} if sim_host else set())
+    if sim_host:
+        clients = {c['agent_name']: c for c in resolved.private('/pegasus_image_clients')['clients']}
+    else:
+        clients = {n: resolved.private('/%s/pegasus_image_subscriber' % n) for n in names}
+    assert sorted(clients) == names
     assert resolved.private('/pegasus_net_sim')['realtime_priority'] == 10
     fleet = load_fleet(os.path.join(str(tmp_path), 'fleet.yaml'))
     key = os.path.join(str(tmp_path), 'mission.key')
@@ -229,8 +235,8 @@ def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp
         assert controller['agents'][i] == [drone.name, ['127.0.0.1', link.station_control], drone.gcs_command_port]
         assert table[(drone.name, link.drone_control)]['peer_port'] == drone.command_port
         assert table[('control_station', link.station_control)]['peer_port'] == drone.gcs_command_port
-        client = resolved.private('/%s/pegasus_image_subscriber' % drone.name)
-        assert client['agent_remote_port'] == link.station_image
+        client = clients[drone.name]
+        assert (client['agent_remote_port'], client['index']) == (link.station_image, i)
         assert table[(drone.name, link.drone_image)]['peer_port'] == drone.image_port
         if not sim_host:
             assert resolved.private('/%s/pegasus_commander' % drone.name)['udp_port'] == drone.command_port
@@ -241,9 +247,10 @@ def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp
     # signed: a fresh key of this run (mode 0600) in the output folder, the fleet's, every endpoint's
     assert fleet.key_file == key and os.stat(key).st_mode & 0o777 == 0o600
     assert controller['key_file'] == key
-    nodes = ('pegasus_image_subscriber',) if sim_host else (
-        'pegasus_commander', 'pegasus_image_publisher', 'pegasus_image_subscriber')
-    assert {resolved.private('/%s/%s' % (n, node))['key_file'] for n in names for node in nodes} == {key}
+    assert {c['key_file'] for c in clients.values()} == {key}
+    if not sim_host:
+        assert {resolved.private('/%s/%s' % (n, node))['key_file'] for n in names
+                for node in ('pegasus_commander', 'pegasus_image_publisher')} == {key}
 
 
 def test_every_argument_of_the_simulated_mission_still_reaches_its_node(tmp_path):
@@ -264,7 +271,7 @@ def test_every_argument_of_the_simulated_mission_still_reaches_its_node(tmp_path
         ('/srv/region.yaml', '/srv/images', 600)
     simulated = resolved.private('/pegasus_sim_fleet')
     assert (simulated['origin_lat'], simulated['origin_lon']) == (47.4, 8.5)  # the simulated world moves along
-    assert resolved.private('/uav1/pegasus_image_subscriber')['save_directory'] == '/srv/images'
+    assert resolved.private('/pegasus_image_clients')['save_directory'] == '/srv/images'
     assert resolved.node('/pegasus_sim_fleet')['output'] == 'screen'
 
 

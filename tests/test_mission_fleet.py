@@ -1,5 +1,6 @@
 """Ten simulated drones through the mission as a user runs it (``./pegasus mission count:=10``: tools/mission.sh,
-mission_sim.launch with every simulated drone hosted in one pegasus_sim_fleet process), through the ns-3 mesh
+mission_sim.launch with every simulated drone hosted in one pegasus_sim_fleet process and the GCS's image clients
+in one pegasus_image_clients process), through the ns-3 mesh
 emulator when ns-3 is installed, signed (the run's own key), without the map: a 60 x 50 m rectangle, 30
 viewpoints, one to five per drone (36 poses: a relay pose revisits a viewpoint). Checked from the mission report and
 the images folder: completed and the command exits 0; every drone done, none lost or rejoined; one image per pose
@@ -82,11 +83,13 @@ def test_ten_hosted_drones_complete_the_mission_and_image_every_viewpoint(missio
         assert os.path.isfile(os.path.join(output, 'network.json'))  # the traffic crossed the emulator
 
 
-def test_the_drones_are_hosted_in_one_process_and_every_link_is_signed(mission):
+def test_the_drones_and_the_image_clients_are_hosted_and_every_link_is_signed(mission):
     output, status, console, _ = mission
     assert status == 0, console[-6000:]
     drones_launch = open(os.path.join(output, 'launch', 'drones.launch')).read()
     assert drones_launch.count('<node ') == 1 and 'pegasus_sim_fleet.py' in drones_launch
+    clients_launch = open(os.path.join(output, 'launch', 'image_clients.launch')).read()
+    assert clients_launch.count('<node ') == 1 and 'pegasus_image_clients.py' in clients_launch
     fleet, _ = planned_viewpoints(output)
     assert fleet.key_file and os.path.isfile(fleet.key_file)
     links = json.load(open(os.path.join(output, 'mission_report.json')))['links']

@@ -16,8 +16,10 @@ allow, the station at its corner (0, 0); the planner shares it out. One row per 
   lowest mean over the drones in RUN, seen on ``uavN/mavros/setpoint_position/local``) and the longest gap, the
   emulator's lag behind the wall clock (p95 / max of its scheduler lag) and the lag of datagrams entering it (p95).
 
-``--host`` (default) hosts the drones in one pegasus_sim_fleet process (``sim_host:=true``); ``--processes``
-starts four processes per drone (``sim_host:=false``, the thesis' layout). Starts its own roscore on a free port;
+``--host`` (default) hosts the drones in one pegasus_sim_fleet process (``sim_host:=true``) and the GCS's image
+clients in one pegasus_image_clients process (``image_host:=true``; ``--separate-image-clients``: one each);
+``--processes`` starts four processes per drone and one image client each (``sim_host:=false``, the thesis'
+layout). Starts its own roscore on a free port;
 run it in a private network namespace, nice'd:
 
   unshare -n bash -c 'ip link set lo up && nice ./pegasus env python pegasus_ros/benchmarks/fleet_benchmark.py'
@@ -216,7 +218,7 @@ class Watcher(object):
             sub.unregister()
 
 
-def run_one(count, viewpoints, host, workdir, timeout, port):
+def run_one(count, viewpoints, host, workdir, timeout, port, image_host):
     """One mission of ``count`` drones through mission_sim.launch (its own output folder); its row."""
     output_dir = os.path.join(workdir, 'mission-%d' % count)
     os.makedirs(output_dir)
@@ -228,7 +230,8 @@ def run_one(count, viewpoints, host, workdir, timeout, port):
     process = subprocess.Popen(['roslaunch', '-p', str(port), 'pegasus_ros', 'mission_sim.launch',
                                 'count:=%d' % count, 'network:=ns3', 'region_file:=%s' % region_file,
                                 'output_dir:=%s' % output_dir, 'sim_host:=%s' % ('true' if host else 'false'),
-                                'mission_timeout:=%d' % timeout],
+                                'mission_timeout:=%d' % timeout,
+                                'image_host:=%s' % ('true' if image_host else 'false')],
                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     watcher = Watcher(count)
     sampler = ProcessSampler(process.pid)
@@ -286,6 +289,9 @@ def main():
                       help='drones in one pegasus_sim_fleet process (sim_host:=true, default)')
     mode.add_argument('--processes', dest='host', action='store_false',
                       help='four processes per drone (sim_host:=false)')
+    parser.add_argument('--separate-image-clients', dest='image_host', action='store_false', default=True,
+                        help='one image client process per drone on the GCS (image_host:=false; default: all in one '
+                             'pegasus_image_clients process with --host, one each with --processes)')
     parser.add_argument('--timeout', type=int, default=900, help='s per mission (the mission runner\'s)')
     parser.add_argument('--json', help='also write the rows here')
     args = parser.parse_args()
@@ -313,7 +319,7 @@ def main():
         rospy.init_node('fleet_benchmark', disable_signals=True)
         for count in args.counts:
             loads.append(os.getloadavg()[0])
-            row = run_one(count, args.viewpoints, args.host, workdir, args.timeout, port)
+            row = run_one(count, args.viewpoints, args.host, workdir, args.timeout, port, args.image_host and args.host)
             loads.append(os.getloadavg()[0])
             rows.append(row)
             print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s' % (
@@ -326,7 +332,9 @@ def main():
     print('\nfleet benchmark %s to %s on %s (%s, %d cores, load average %.1f-%.1f), mission_sim.launch network:=ns3, '
           '%s, %d viewpoints per drone, outputs in %s'
           % (started, time.strftime('%H:%M'), platform.node(), platform.machine(), os.cpu_count(), min(loads),
-             max(loads), 'one host process (sim_host)' if args.host else 'four processes per drone', args.viewpoints,
+             max(loads), ('one host process (sim_host)' if args.host else 'four processes per drone') + (
+                 ', image clients in one process' if args.image_host and args.host else ', one image client process '
+                 'per drone'), args.viewpoints,
              workdir))
     header = ('drones', 'region m', 'viewpoints (unreachable)', 'result', 'lost', 'mission s', 'images / expected',
               'procs', 'CPU %', 'RSS MB',

@@ -26,16 +26,19 @@
        with the original, unauthenticated MD5 framing on purpose -->
   <arg name="insecure" default="false" doc="true: drones without a key in the fleet file are fine, MD5 framing"/>
   <arg name="output" default="screen" doc="screen | log: the planner's, image clients', network status' and map builder's"/>
+  <arg name="image_host" default="false" doc="true: every drone's image client in one process (pegasus_image_clients), same services and topics"/>
   <arg name="_fleet" value="$(find pegasus_uav_ros)/pegasus_fleet.py"/>
+  <arg name="_clients_kind" value="$(eval 'image_clients_host' if image_host else 'image_clients')"/>
 
   <node pkg="pegasus_ros" type="pegasus_planner.py" name="pegasus_planner" output="$(arg output)"/>
   <!-- the mission's states on the console (output only applies to the other nodes) -->
   <node pkg="pegasus_ros" type="pegasus_controller.py" name="pegasus_controller" output="screen"/>
 
-  <!-- one image client per drone: roslaunch has no loops, so pegasus_fleet.py writes them from the fleet file
-       while roslaunch reads this one (the parameter keeps the written file's path), and it is included next -->
+  <!-- one image client per drone (image_host: all in one process): roslaunch has no loops, so pegasus_fleet.py
+       writes them from the fleet file while roslaunch reads this one (the parameter keeps the written file's
+       path), and it is included next -->
   <param name="pegasus_fleet/image_clients_launch"
-         command="$(arg _fleet) launch $(arg fleet_file) image_clients --network $(arg network) --insecure=$(arg insecure) --out $(arg output_dir)/launch/image_clients.launch"/>
+         command="$(arg _fleet) launch $(arg fleet_file) $(arg _clients_kind) --network $(arg network) --insecure=$(arg insecure) --out $(arg output_dir)/launch/image_clients.launch"/>
   <include file="$(arg output_dir)/launch/image_clients.launch">
     <arg name="save_directory" value="$(arg image_dir)"/>
     <arg name="output" value="$(arg output)"/>

@@ -46,6 +46,7 @@
   <arg name="_key_file" value="$(eval arg('key_file') or ('' if insecure else arg('output_dir') + '/mission.key'))"/>
   <arg name="_fleet" value="$(eval arg('fleet_file') or arg('output_dir') + '/fleet.yaml')"/>
   <arg name="_tool" value="$(find pegasus_uav_ros)/pegasus_fleet.py"/>
+  <arg name="image_host" default="$(arg sim_host)" doc="true: the GCS's image clients of every drone in one process (pegasus_image_clients); false: one process each"/>
   <arg name="_drones_kind" value="$(eval 'sim_host' if sim_host else 'drones')"/>
 
   <param if="$(eval arg('key_file') == '' and not insecure and fleet_file == '')" name="pegasus/key_file"
@@ -83,6 +84,7 @@
     <arg name="mission_timeout" value="$(arg mission_timeout)"/>
     <arg name="network" value="$(arg network)"/>
     <arg name="insecure" value="$(arg insecure)"/>
+    <arg name="image_host" value="$(arg image_host)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 

@@ -4,8 +4,9 @@
 Each hosted drone is its own mavros (state, local pose, GPS), ground truth and camera to an outside observer;
 the mission (paths published here, start_mission_no_plan) completes with one geotagged JPEG per viewpoint at
 the drone's GPS fix; the host streams setpoints to every vehicle at more than PX4's 2 Hz, never a gap of a second.
-Every hosted commander and image server speaks the signed framing (the controller and the image clients hold the
-key): an unsigned or forged datagram gets no answer and is counted on /diagnostics under the hosted node's name.
+Every hosted commander and image server speaks the signed framing (the controller and the image clients, hosted
+in one pegasus_image_clients process, hold the key): an unsigned or forged datagram gets no answer and is counted
+on /diagnostics under the hosted node's name; each hosted image client publishes its drone's transfer records.
 """
 import json
 import math
@@ -128,9 +129,12 @@ class SimFleetHostTest(unittest.TestCase):
                 self.assertLess(math.hypot(x - pose.x, y - pose.y), 1.5, '%s geotagged at (%.1f, %.1f), viewpoint %s'
                                 % (path, x, y, pose))
         for name in DRONES:  # the controller and the image clients were heard, signed
-            for node in ('pegasus_commander', 'pegasus_image_publisher'):
+            for node in ('pegasus_commander', 'pegasus_image_publisher', 'pegasus_image_subscriber'):
                 values = self.diagnostics.latest('/%s/%s' % (name, node))
                 self.assertTrue(values['framing'].startswith('signed (key ') and int(values['accepted']) > 0, values)
+        for name in DRONES:  # each hosted image client publishes its drone's transfer records, as the node would
+            record = json.loads(rospy.wait_for_message('/%s/image_transfer' % name, String, timeout=10).data)
+            self.assertEqual((record['agent'], record['success']), (name, True), record)
         flying = [s for s in self.statistics if all(s['setpoint_rate_hz'].values())]
         self.assertTrue(flying, 'no statistics of the host while the drones flew: %s' % self.statistics[-2:])
         for figures in flying:

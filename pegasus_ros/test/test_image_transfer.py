@@ -357,3 +357,23 @@ def test_a_tokenless_err_of_an_earlier_cycle_does_not_fail_the_next_request(clie
             client.fetch()  # not known yet to echo tokens: taken as the original drone's ERR
         client.drone_echoes_tokens = True  # as after one transfer from this drone
         assert client.fetch().data == IMAGE
+
+
+def test_the_image_clients_host_checks_every_drones_entry():
+    """pegasus_image_clients' ~clients: what the fleet tool writes is taken; a bad entry is refused with its
+    position and the reason, before any socket opens."""
+    from pegasus_ros.nodes.image_clients_node import client_specs
+    specs = client_specs([{'agent_name': 'uav0', 'agent_ip': '127.0.0.1', 'agent_remote_port': 7200,
+                           'udp_port': 8200, 'index': 0, 'key_file': '/k'},
+                          {'agent_name': 'uav1', 'udp_port': 8201}])
+    assert [(s.agent_name, s.udp_port, s.agent_remote_port, s.index, s.key_file) for s in specs] == [
+        ('uav0', 8200, 7200, 0, '/k'), ('uav1', 8201, 7400, 1, '')]
+    for entries, reason in (([], 'a list of 1..254'), ([{'agent_name': 'uav0'}], 'udp_port is required'),
+                            ([{'agent_name': 'uav0', 'udp_port': 1, 'colour': 'red'}], 'unknown keys colour'),
+                            ([{'agent_name': 'a/b', 'udp_port': 1}], 'agent_name must be a drone name'),
+                            ([{'agent_name': 'alpha', 'udp_port': 1, 'key_file': '/k'}], 'cannot tell the drone index'),
+                            ([{'agent_name': 'uav0', 'udp_port': 70000}], 'ports must be 1..65535'),
+                            ([{'agent_name': 'uav0', 'udp_port': 1}, {'agent_name': 'uav1', 'udp_port': 1}],
+                             'the same udp_port')):
+        with pytest.raises(ValueError, match=reason):
+            client_specs(entries)

@@ -309,3 +309,25 @@ def test_launch_writes_the_sim_host_and_refuses_what_it_cannot_host(tmp_path, ca
             (tmp_path / 'fleet.key.other').write_text('5' * 64)
         with pytest.raises(ValueError, match=reason + '.*sim_host:=false'):
             node_parameters(parse_fleet(changed, str(tmp_path)), 'sim_host')
+
+
+def test_launch_writes_the_image_clients_hosted_in_one_process(tmp_path, capsys):
+    """image_clients_host: one /pegasus_image_clients node whose ~clients are the per-drone clients' parameters."""
+    import roslaunch.config
+    fleet_file, key = tmp_path / 'fleet.yaml', tmp_path / 'fleet.key'
+    key.write_text('4' * 64)
+    out = tmp_path / 'image_clients.launch'
+    run(['sim', '4', '--out', str(fleet_file), '--network', 'ns3'])
+    capsys.readouterr()
+    assert run(['launch', str(fleet_file), 'image_clients_host', '--insecure=false', '--out', str(out)]) == 2
+    assert 'no signing key for uav0' in capsys.readouterr().err and not out.exists()
+    run(['sim', '4', '--out', str(fleet_file), '--network', 'ns3', '--key-file=%s' % key])
+    assert run(['launch', str(fleet_file), 'image_clients_host', '--network', 'ns3', '--insecure=false',
+                '--out', str(out)]) == 0
+    config = roslaunch.config.load_config_default([(str(out), ['save_directory:=/srv/images'])], None)
+    assert [(n.namespace + n.name, n.package, n.type) for n in config.nodes] == [
+        ('/pegasus_image_clients', 'pegasus_ros', 'pegasus_image_clients.py')]
+    fleet = load_fleet(str(fleet_file))
+    assert config.params['/pegasus_image_clients/clients'].value == [
+        node_parameters(fleet, 'image_subscriber', name, 'ns3') for name in fleet.names]
+    assert config.params['/pegasus_image_clients/save_directory'].value == '/srv/images'

@@ -174,6 +174,7 @@ RULES = {
     'gui': boolean,
     'insecure': boolean,
     'sim_host': boolean,
+    'image_host': boolean,
     'realtime_priority': priority,
     'key_file': existing_file,
     'fleet_file': existing_file,

@@ -83,7 +83,10 @@ def looks_like_jpeg(data):
 
 
 class ImageSubscriber(object):
-    def __init__(self, client, store, agent_name, altitude, window, map_frame='pegasus_map'):
+    """One drone's image client: ``grab_image``'s transfer, the saved file, the image, geotag, marker and record
+    topics (relative names, or under ``namespace``: a host of several clients gives each its drone's)."""
+
+    def __init__(self, client, store, agent_name, altitude, window, map_frame='pegasus_map', namespace=''):
         self.client = client
         self.store = store
         self.agent_name = agent_name
@@ -92,10 +95,11 @@ class ImageSubscriber(object):
         self.map_frame = map_frame
         self.projection = None
         self._lock = threading.Lock()
-        self.image_pub = rospy.Publisher('image/compressed', CompressedImage, queue_size=2)
-        self.geotag_pub = rospy.Publisher('image_geotag', NavSatFix, queue_size=10, latch=True)
-        self.marker_pub = rospy.Publisher('image_markers', Marker, queue_size=100, latch=True)
-        self.record_pub = rospy.Publisher('image_transfer', String, queue_size=10, latch=True)
+        prefix = namespace.rstrip('/') + '/' if namespace else ''
+        self.image_pub = rospy.Publisher(prefix + 'image/compressed', CompressedImage, queue_size=2)
+        self.geotag_pub = rospy.Publisher(prefix + 'image_geotag', NavSatFix, queue_size=10, latch=True)
+        self.marker_pub = rospy.Publisher(prefix + 'image_markers', Marker, queue_size=100, latch=True)
+        self.record_pub = rospy.Publisher(prefix + 'image_transfer', String, queue_size=10, latch=True)
 
     def on_origin(self, msg):
         lat, lon, alt = msg.pose.position.y, msg.pose.position.x, msg.pose.position.z

@@ -109,8 +109,8 @@ def _write(path, text):
 
 
 def _launch(args):
-    fleet = load_fleet(args.fleet, files_for=GCS if args.kind == 'image_clients' else ALL)
-    if args.kind in ('image_clients', 'sim_host'):
+    fleet = load_fleet(args.fleet, files_for=GCS if args.kind.startswith('image_clients') else ALL)
+    if args.kind in ('image_clients', 'image_clients_host', 'sim_host'):
         _require_keys(fleet, fleet.names, args.insecure)
     _write(args.out, launch_files.launch_file(fleet, args.kind, args.network))
     print(os.path.abspath(args.out))  # a launch file's <param command=...> keeps it

@@ -9,6 +9,9 @@ keeps the written file's path). Kinds:
 - ``image_clients``: the GCS's image client of every drone, ``NAME/pegasus_image_subscriber`` with its
   parameters from the fleet (the original's names: service ``/NAME/grab_image``, files ``NAME-i.jpeg``); args
   ``save_directory`` and ``output``.
+- ``image_clients_host``: the same clients hosted in one process, ``/pegasus_image_clients``
+  (``pegasus_ros``' ``pegasus_image_clients.py``: per drone ``/NAME/grab_image`` and the client's topics, its
+  parameters one entry of ``~clients``); args ``save_directory`` and ``output``.
 - ``drones``: ``drone.launch`` of every drone (``sim:=true``: the simulated mission on one machine); args
   ``sim``, ``output``, ``generated_dir`` (where each drone.launch writes its parameters; default the written
   file's folder) and ``insecure``.
@@ -24,8 +27,10 @@ import yaml
 
 from .launch import IMAGE_SUBSCRIBER_NODE, SIM_FLEET_NODE, node_parameters
 
-KINDS = ('image_clients', 'drones', 'sim_host')
+KINDS = ('image_clients', 'image_clients_host', 'drones', 'sim_host')
+IMAGE_CLIENTS_NODE = 'pegasus_image_clients'
 WHAT = {'image_clients': 'one image client per drone', 'drones': 'drone.launch of every drone',
+        'image_clients_host': 'the image clients of every drone in one pegasus_image_clients process',
         'sim_host': 'every simulated drone in one pegasus_sim_fleet process'}
 
 
@@ -69,6 +74,21 @@ def image_clients_launch(fleet, network='direct'):
     return '\n'.join(lines + ['</launch>', ''])
 
 
+def image_clients_host_launch(fleet, network='direct'):
+    """The GCS's image clients of ``fleet`` in one process, as roslaunch XML (text)."""
+    lines = _header(fleet, 'image_clients_host', network, [('save_directory', ''), ('output', 'screen')])
+    clients = [node_parameters(fleet, 'image_subscriber', drone.name, network) for drone in fleet.drones]
+    parameters = yaml.safe_dump({'clients': clients}, default_flow_style=True, width=1 << 16).strip()
+    lines += [
+        '  <node %s output="$(arg output)">' % _attributes(pkg='pegasus_ros', type='pegasus_image_clients.py',
+                                                          name=IMAGE_CLIENTS_NODE),
+        '    <rosparam>%s</rosparam>' % escape(parameters),
+        '    <param name="save_directory" value="$(arg save_directory)"'
+        ' if="$(eval arg(\'save_directory\') != \'\')"/>',
+        '  </node>']
+    return '\n'.join(lines + ['</launch>', ''])
+
+
 def drones_launch(fleet, network='direct'):
     """``drone.launch`` of every drone of ``fleet`` as roslaunch XML (text)."""
     lines = _header(fleet, 'drones', network, [('sim', 'true'), ('output', 'log'), ('generated_dir', '$(dirname)'),
@@ -99,7 +119,8 @@ def sim_host_launch(fleet, network='direct'):
     return '\n'.join(lines + ['</launch>', ''])
 
 
-WRITERS = {'image_clients': image_clients_launch, 'drones': drones_launch, 'sim_host': sim_host_launch}
+WRITERS = {'image_clients': image_clients_launch, 'image_clients_host': image_clients_host_launch,
+           'drones': drones_launch, 'sim_host': sim_host_launch}
 
 
 def launch_file(fleet, kind, network='direct'):
