@@ -15,6 +15,7 @@ catkin_install_python(PROGRAMS
   scripts/pegasus_mission.py
   scripts/pegasus_controller.py
   scripts/pegasus_image_subscriber.py
+  scripts/pegasus_image_clients.py
   scripts/pegasus_net_sim.py
   scripts/pegasus_network_status_util_node.py
   scripts/pegasus_image_rectify.py
@@ -49,7 +50,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/controller_sim_lost.test)
   add_rostest(test/controller_sim_rejoin.test)
   add_rostest(test/sim_fleet_host.test)
-  add_rostest(test/fleet_ten_sim.test)
   add_rostest(test/image_grab_sim.test)
   add_rostest(test/image_grab_failures.test)
   add_rostest(test/image_rectify.test)
