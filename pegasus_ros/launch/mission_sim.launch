@@ -34,6 +34,10 @@
   <!-- record:=true: a rosbag of the mission's topics (/pegasus/...: poses, states, paths, plan figures, SNR; the
        images' geotags; the origin) as <output_dir>/mission.bag, at most 512 MB -->
   <arg name="record" default="false"/>
+  <!-- gui:=true: the operator's station in rviz (operator_station.launch) watching the simulated mission: the
+       region, the plan and its figures, the drones, their links; rviz closes with the launch when the mission
+       ends -->
+  <arg name="gui" default="false" doc="true: the operator's station in rviz (needs a display)"/>
   <!-- signing: by default a fresh key per run, made at launch load (before any node starts) in the output folder
        with mode 0600, the generated fleet's key_file; its path (never the key) is recorded as /pegasus/key_file.
        key_file:=FILE uses that key instead (never overwritten); insecure:=true flies with the original,
@@ -76,7 +80,7 @@
 
   <include file="$(find pegasus_ros)/launch/gcs.launch">
     <arg name="fleet_file" value="$(arg _fleet)"/>
-    <arg name="gui" value="false"/>
+    <arg name="gui" value="$(arg gui)"/>
     <arg name="mission" value="true"/>
     <arg name="region_file" value="$(arg region_file)"/>
     <arg name="output_dir" value="$(arg output_dir)"/>

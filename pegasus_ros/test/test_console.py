@@ -274,6 +274,17 @@ def test_a_wrong_argument_is_refused_with_its_name_and_why(declared, argv, messa
     assert str(error.value).startswith(message)
 
 
+def test_gui_needs_a_display(declared, monkeypatch):
+    monkeypatch.delenv('DISPLAY', raising=False)
+    with pytest.raises(ArgumentError, match='gui:=true opens rviz, which needs a display: DISPLAY is not set'):
+        check_args(['gui:=true'], declared)
+    assert check_args(['gui:=false'], declared) == {'gui': 'false'}
+    monkeypatch.setenv('DISPLAY', ':99')
+    assert check_args(['gui:=true'], declared) == {'gui': 'true'}
+    with pytest.raises(ArgumentError, match='gui:=yes must be true or false'):
+        check_args(['gui:=yes'], declared)
+
+
 def test_a_region_file_is_read_as_the_planner_reads_it(declared, tmp_path):
     bow_tie = tmp_path / 'bow_tie.yaml'
     bow_tie.write_text('polygon: [[0, 0], [20, 20], [20, 0], [0, 20]]\n')

@@ -278,6 +278,24 @@ def test_text_shows_whatever_the_plan_figures_have():
         'mission 1: IDLE', '  completed', '  lost: uav1', '  last report: completed (all paths flown)']
 
 
+def test_the_planners_figures_read_as_the_console_prints_them():
+    from pegasus_ros.planning.stats import stats_lines
+    stats = {'area_m2': 2500.0, 'viewpoints': 25, 'grid_size_m': 10.0, 'hover_height_m': 30.0,
+             'images_expected': 24, 'ground_sampling_distance_cm': None, 'mesh_constraint': 'connected',
+             'mesh_distance_m': 40.0, 'max_station_distance_m': 36.7, 'max_inter_agent_distance_m': 36.1,
+             'uncovered': 1, 'unreachable': 1, 'warnings': ['1 viewpoints cannot be reached within mesh range'],
+             'stage_times_s': {'survey': 147.69848480963498},
+             'agents': {'uav0': {'poses': 23, 'images': 23, 'path_length_m': 321.4, 'flight_time_s': 222.8,
+                                 'battery_fraction': 0.19}}}
+    lines = plan_lines(stats)
+    assert lines[0] == 'plan' and all(len(line) <= 44 for line in lines)
+    text = ' '.join(line.strip() for line in lines[1:])
+    assert text == ' '.join(stats_lines(stats))  # the console's lines, wrapped for rviz
+    assert 'area 2500 m², 25 viewpoints on a 10 m grid at 30 m, 24 images expected' in text
+    assert 'uav0: 23 poses, 23 images, 321 m, flight 3:43 min, battery 19 %' in text
+    assert '147.698' not in text  # the raw figures stay in the JSON
+
+
 def test_the_label_of_a_held_drone_says_with_whom():
     config, fleet = fleet_with_mission()
     view = fleet.agents['uav0']

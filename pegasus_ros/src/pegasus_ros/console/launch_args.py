@@ -82,6 +82,14 @@ def boolean(name, text, args, declared):
         raise ArgumentError('%s:=%s must be true or false' % (name, text))
 
 
+def display(name, text, args, declared):
+    """A boolean; true needs an X display (rviz opens on it)."""
+    boolean(name, text, args, declared)
+    if text.lower() in ('true', '1') and not os.environ.get('DISPLAY'):
+        raise ArgumentError('%s:=%s opens rviz, which needs a display: DISPLAY is not set (run it in a desktop '
+                            'session, or under xvfb-run)' % (name, text))
+
+
 def drone_count(name, text, args, declared):
     """A whole number from 1 to the bound the launch file's doc gives ("at most N"), if it gives one."""
     if not re.match(r'^\s*\d+\s*$', text):
@@ -171,7 +179,7 @@ RULES = {
     'network': network,
     'verbose': boolean,
     'record': boolean,
-    'gui': boolean,
+    'gui': display,
     'insecure': boolean,
     'sim_host': boolean,
     'image_host': boolean,

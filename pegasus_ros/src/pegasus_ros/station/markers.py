@@ -14,6 +14,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from pegasus_ros.planning.stats import stats_lines
+
 from .fleet import apply_transform, current_snr
 
 #: each drone's own colour (its path, track, footprints, heading), as the planner's markers colour paths
@@ -81,9 +83,14 @@ def _wrap(lines):
 
 
 def plan_lines(stats):
-    """The plan figures, whatever keys they have: one line per top-level value, one line per agent."""
+    """The plan figures: the planner's own summary (as the console and the planner CLI print it) when the stats
+    are the planner's; otherwise, whatever keys they have, one line per top-level value, one line per agent."""
     if not stats:
         return []
+    try:
+        return _wrap(['plan'] + ['  ' + line for line in stats_lines(stats)])
+    except (KeyError, TypeError, ValueError, AttributeError):
+        pass
     lines = ['plan']
     for key, value in stats.items():
         if key == 'agents' and isinstance(value, dict):
