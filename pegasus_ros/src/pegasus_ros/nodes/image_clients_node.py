@@ -35,7 +35,7 @@ from std_srvs.srv import Trigger
 
 from pegasus_ros.images.client import ImageClient
 from pegasus_ros.images.store import ImageStore
-from pegasus_ros.nodes.image_subscriber_node import LOG_PERIOD, ImageSubscriber
+from pegasus_ros.nodes.image_subscriber_node import LOG_PERIOD, ImageSubscriber, ImageSubscriberOptions
 from pegasus_uav_ros.geodesy import load_geoid
 from pegasus_uav_ros.nodes.link_diagnostics import FleetLinkDiagnostics, log_start, open_endpoint
 from pegasus_uav_ros.params import ParameterSet
@@ -47,20 +47,23 @@ MAX_CLIENTS = 254  # the drone indices of the signed framing
 NODE_NAME = 'pegasus_image_subscriber'  # what each hosted client stands for
 
 
+_CLIENT = ImageSubscriberOptions  # the shared parameters default as pegasus_image_subscriber's (one place)
+
+
 @dataclasses.dataclass
 class ImageClientsOptions:
     """The host's parameters (see the module docstring); the shared ones default as pegasus_image_subscriber's."""
     clients: list = dataclasses.field(default_factory=list)
-    bind_address: str = '0.0.0.0'
-    save_directory: str = ''
-    window: int = 16
-    timeout: float = 1.0
-    min_timeout: float = 0.02
-    max_retries: int = 10
-    geoid_model: str = 'egm96'
-    geoid_separation: float = 0.0
-    map_frame: str = 'pegasus_map'
-    map_origin_topic: str = '/local_xy_origin'
+    bind_address: str = _CLIENT.bind_address
+    save_directory: str = _CLIENT.save_directory
+    window: int = _CLIENT.window
+    timeout: float = _CLIENT.timeout
+    min_timeout: float = _CLIENT.min_timeout
+    max_retries: int = _CLIENT.max_retries
+    geoid_model: str = _CLIENT.geoid_model
+    geoid_separation: float = _CLIENT.geoid_separation
+    map_frame: str = _CLIENT.map_frame
+    map_origin_topic: str = '/local_xy_origin'  # the host runs in the root namespace: the same topic, absolute
 
 
 @dataclasses.dataclass
