@@ -260,6 +260,9 @@ def test_the_known_arguments_are_the_launch_files_own(declared):
     (['mesh_distance:=-4'], 'mesh_distance:=-4 must be positive'),
     (['origin_latitude:=91'], 'origin_latitude:=91 must be within -90..90'),
     (['record:=yes'], 'record:=yes must be true or false'),
+    (['sim_host:=maybe'], 'sim_host:=maybe must be true or false'),
+    (['insecure:=yes'], 'insecure:=yes must be true or false'),
+    (['realtime_priority:=100'], 'realtime_priority:=100 must be a whole number from 0 (none) to 99'),
     (['fleet_file:=/nonexistent.yaml'], 'fleet_file:=/nonexistent.yaml: no such file'),
     (['colour:=red'], 'unknown argument colour (known: count, fleet_file, region_file'),
     (['count=3'], "'count=3' is not an argument: give name:=value"),
@@ -269,6 +272,17 @@ def test_a_wrong_argument_is_refused_with_its_name_and_why(declared, argv, messa
     with pytest.raises(ArgumentError) as error:
         check_args(argv, declared)
     assert str(error.value).startswith(message)
+
+
+def test_gui_needs_a_display(declared, monkeypatch):
+    monkeypatch.delenv('DISPLAY', raising=False)
+    with pytest.raises(ArgumentError, match='gui:=true opens rviz, which needs a display: DISPLAY is not set'):
+        check_args(['gui:=true'], declared)
+    assert check_args(['gui:=false'], declared) == {'gui': 'false'}
+    monkeypatch.setenv('DISPLAY', ':99')
+    assert check_args(['gui:=true'], declared) == {'gui': 'true'}
+    with pytest.raises(ArgumentError, match='gui:=yes must be true or false'):
+        check_args(['gui:=yes'], declared)
 
 
 def test_a_region_file_is_read_as_the_planner_reads_it(declared, tmp_path):
@@ -315,3 +329,15 @@ def test_the_check_command_writes_the_arguments_for_the_shell_and_a_banner(tmp_p
 
 def test_the_cli_refuses_an_unknown_command(capsys):
     assert cli(['colour']) == 2 and 'usage' in capsys.readouterr().err
+
+
+def test_the_console_reads_the_launch_pid_that_mission_sh_gives_it():
+    """A launch that fails at load must end the console (else ./pegasus mission waits forever): the console needs
+    the pid, which rosgraph's remappings leave out (a private parameter assignment)."""
+    import rosgraph.names
+
+    from pegasus_ros.nodes.console_node import launch_pid
+    argv = ['pegasus_console.py', '__name:=pegasus_console', '_network:=ns3', '_launch_pid:=4242', '_started:=1.5']
+    assert '_launch_pid' not in rosgraph.names.load_mappings(argv)
+    assert launch_pid(argv) == 4242
+    assert launch_pid(['pegasus_console.py']) == launch_pid(['pegasus_console.py', '_launch_pid:=x']) == 0

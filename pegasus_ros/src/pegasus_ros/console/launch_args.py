@@ -82,6 +82,14 @@ def boolean(name, text, args, declared):
         raise ArgumentError('%s:=%s must be true or false' % (name, text))
 
 
+def display(name, text, args, declared):
+    """A boolean; true needs an X display (rviz opens on it)."""
+    boolean(name, text, args, declared)
+    if text.lower() in ('true', '1') and not os.environ.get('DISPLAY'):
+        raise ArgumentError('%s:=%s opens rviz, which needs a display: DISPLAY is not set (run it in a desktop '
+                            'session, or under xvfb-run)' % (name, text))
+
+
 def drone_count(name, text, args, declared):
     """A whole number from 1 to the bound the launch file's doc gives ("at most N"), if it gives one."""
     if not re.match(r'^\s*\d+\s*$', text):
@@ -91,6 +99,12 @@ def drone_count(name, text, args, declared):
     limit = int(match.group(1)) if match else None
     if count < 1 or (limit is not None and count > limit):
         raise ArgumentError('%s:=%s must be from 1 to %s' % (name, text, limit if limit is not None else 'any'))
+
+
+def priority(name, text, args, declared):
+    """A real-time priority: 0 (none) or 1..99 (SCHED_RR)."""
+    if not re.match(r'^\s*\d+\s*$', text) or int(text) > 99:
+        raise ArgumentError('%s:=%s must be a whole number from 0 (none) to 99' % (name, text))
 
 
 def choice(*allowed):
@@ -165,7 +179,11 @@ RULES = {
     'network': network,
     'verbose': boolean,
     'record': boolean,
-    'gui': boolean,
+    'gui': display,
+    'insecure': boolean,
+    'sim_host': boolean,
+    'image_host': boolean,
+    'realtime_priority': priority,
     'key_file': existing_file,
     'fleet_file': existing_file,
 }
