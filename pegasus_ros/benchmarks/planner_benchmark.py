@@ -12,8 +12,9 @@ agent, planning time (the minimum of --repeat runs: the machine is shared), the 
 (original times from shared/reference/planner-baseline.md), peak memory (RSS of the process that planned, the
 largest of the runs), the number of constraint violations check_plan finds (always 0 for a correct planner),
 the relay lower bound on poses (planning/bounds.py), the number of indices whose mesh rule breaks once the
-drones fly at the controller's staggered heights (drone i at z + altitude_step * i, which the planner does not
-model) and the verdict against the scenario's target. Each run is a separate process, so memory figures do not mix;
+drones fly at the controller's staggered heights (drone i at z + ALTITUDE_STEP * i: 0 for every plan made with
+that stagger; the original's reference rows plan with altitude_step 0, every drone at one height as the original
+did, to compare with its figures) and the verdict against the scenario's target. Each run is a separate process, so memory figures do not mix;
 a problem the planner refuses (memory bound) shows its message.
 
 --scaling plans near-square rectangles of 100, 300, 1,000 and 3,000 viewpoints (10 m grid, station at a corner,
@@ -21,6 +22,7 @@ mesh 75 m, rule connected) with 1, 3, 5 and 10 drones, prints the table and the 
 memory against the viewpoints, log-log slope) and writes the plot (default doc/planner-scaling.png).
 """
 import argparse
+import dataclasses
 import datetime
 import json
 import math
@@ -96,6 +98,8 @@ SCENARIOS = {
     'F10-U10': (U_REGION, dict(FLEET, agents=drones(10)), None, (None, 10.0, None)),
 }
 ORIGINAL = ('real', 'sim3', 'sim3-55', 'sim3_pA', 'big75-orig', 'big40-orig')
+for _name in ORIGINAL:  # the original planned every drone at one height: reproduce its figures
+    SCENARIOS[_name][1]['altitude_step'] = 0
 DEFAULT_ALGORITHMS = {name: ('thesis', 'lockstep', 'fleet') for name in SCENARIOS}
 for _name in SCENARIOS:
     if _name.startswith('F'):
@@ -115,10 +119,10 @@ def _run(polygon, params, algorithm, queue):
         elapsed, cpu = time.monotonic() - started, time.process_time() - cpu
         problems = check_plan(result.paths, config.validated(), grid_size=result.grid_size,
                               viewpoints=result.viewpoints)
-        # the controller flies drone i at z + altitude_step * i: the plan's indices whose mesh rule breaks then
-        staggered = {agent: [(x, y, z + ALTITUDE_STEP * i, yaw) for x, y, z, yaw in poses]
-                     for i, (agent, poses) in enumerate(result.paths.items())}
-        broken = set(p.split(':')[0] for p in check_plan(staggered, config.validated()) if 'mesh' in p)
+        # the controller flies drone i at z + ALTITUDE_STEP * i: the plan's indices whose mesh rule breaks then
+        # (0 when the plan was made with that stagger; the original's rows plan at one height, as it did)
+        flown = dataclasses.replace(config.validated(), altitude_step=ALTITUDE_STEP)
+        broken = set(p.split(':')[0] for p in check_plan(result.paths, flown) if 'mesh' in p)
         stats = dict(result.stats)
         stats.update(wall_s=elapsed, cpu_s=cpu, violations=len(problems), uncovered=len(result.uncovered),
                      unreachable=len(result.unreachable), notes=result.notes, staggered_broken=len(broken))

@@ -167,9 +167,11 @@ def test_the_planner_and_the_controller_accept_the_fleets_parameters():
     planner = planner_config.PlannerConfig(**{k: v for k, v in values.items() if k in planning}).validated()
     assert (planner.agents, planner.agents_hover_height, planner.mesh_distance, planner.grid_size) == \
         (['uav0', 'uav1', 'uav2'], 30.0, 40.0, 10.0)
+    # the controller's stagger reaches the planner, which plans against it
+    assert planner.altitude_step == 2.0
     # the rest: the plan's figures (the planner node's flight model)
     flight = FlightModel(**{k: v for k, v in values.items() if k not in planning}).validated()
-    assert (flight.calibration_size, flight.altitude_step) == (5.0, 2.0) and flight.stats_camera_file
+    assert flight.calibration_size == 5.0 and flight.stats_camera_file
     controller = node_parameters(fleet, 'controller')
     agents = controller.pop('agents')
     mission = MissionConfig(hover_height=controller.pop('agents_hover_height'), **controller)

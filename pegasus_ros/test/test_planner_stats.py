@@ -77,11 +77,11 @@ def test_a_lawnmower_over_the_thesis_square_from_the_station():
 
 def test_revisited_poses_take_no_second_image_and_lockstep_waits_for_the_slowest():
     config = PlannerConfig(agents=['a', 'b'], agents_hover_height=10, mesh_distance=100,
-                           mesh_constraint='pairwise').validated()
+                           mesh_constraint='pairwise', altitude_step=0).validated()
     paths = {'a': [(10.0, 0.0, 10.0, 0.0), (20.0, 0.0, 10.0, 0.0), (10.0, 0.0, 10.0, 0.0)],
              'b': [(0.0, 10.0, 10.0, 0.0)]}
     flight = FlightModel(horizontal_speed=10, climb_speed=10, descent_speed=10, image_time=5, command_time=0,
-                         calibration_size=0, calibration_dwell=0, altitude_step=0)
+                         calibration_size=0, calibration_dwell=0)
     stats = plan_stats(SQUARE_50, result_of(paths, [(10, 0), (20, 0), (0, 10)]), config, flight)
     assert stats['agents']['a']['images'] == 2 and stats['agents']['b']['images'] == 1
     assert stats['images_expected'] == 3 and stats['steps'] == 3

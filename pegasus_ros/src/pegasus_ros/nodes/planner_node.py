@@ -32,10 +32,12 @@ are the original's ``/pegasus/...`` and ``/mapviz/region_selected``; in a namesp
     default): bounds of the lockstep search.
     ``~max_cells`` (int, 2000): refuse grids with more cells. ``~max_memory_mb`` (int, 1024): refuse, up front
     and with the reason, a problem whose planning would need more memory.
+    ``~altitude_step`` (float, 2 m, pegasus_controller's): drone i flies at agents_hover_height +
+    altitude_step * i; the plan's mesh links and its figures use these heights (0: one height, as the thesis).
     ``~frame_id`` (str, pegasus_map): the global map frame; polygons in other frames are transformed with tf2.
     ``~horizontal_speed`` (5 m/s), ``~climb_speed`` (3 m/s), ``~descent_speed`` (1 m/s), ``~image_time`` (3 s
-    per image), ``~command_time`` (1 s per command), ``~calibration_size`` (15 m), ``~calibration_dwell`` (3 s),
-    ``~altitude_step`` (2 m; the last three are pegasus_controller's), ``~endurance_s`` (1200 s),
+    per image), ``~command_time`` (1 s per command), ``~calibration_size`` (15 m), ``~calibration_dwell`` (3 s;
+    the last two are pegasus_controller's), ``~endurance_s`` (1200 s),
     ``~takeoff_positions`` ([[x, y], ...] per agent, []: at the station), ``~stats_camera_file`` (unset): the
     flight model of the plan's figures (:class:`pegasus_ros.planning.stats.FlightModel`).
 :ROS Subscribers:

@@ -51,7 +51,8 @@ _HELP = {
     'command_time': 'figures: time per command until it is confirmed, s',
     'calibration_size': 'figures: side of the calibration square, m',
     'calibration_dwell': 'figures: pause at each corner of the calibration square, s',
-    'altitude_step': 'figures: altitude stagger per drone, m',
+    'altitude_step': "the controller's altitude stagger per drone (drone i at height + i * step), m; the plan and "
+                     'its checks use it, 0: every drone at one height (the thesis)',
     'endurance_s': 'figures: flight time on a full battery, s',
     'takeoff_positions': 'figures: take-off point per agent X,Y;X,Y;... (default: the station)',
     'stats_camera_file': 'figures: camera YAML for GSD and overlaps when --camera-file is not given',

@@ -5,7 +5,7 @@ import dataclasses
 import math
 from typing import List, Optional, Tuple
 
-from ..mission_defaults import AGENTS_HOVER_HEIGHT
+from ..mission_defaults import AGENTS_HOVER_HEIGHT, ALTITUDE_STEP
 from .geometry import PlanningError
 
 MESH_CONSTRAINTS = ('connected', 'pairwise', 'original')
@@ -62,6 +62,11 @@ class PlannerConfig:
     ``poses`` with algorithm thesis and ``any_timing`` otherwise.
     ``max_memory_mb``: the planner estimates the memory a plan needs before allocating it and refuses a
     problem that would need more.
+    ``altitude_step``: pegasus_controller's altitude stagger (one parameter for both): agent i (in the order of
+    ``agents``) flies at agents_hover_height + altitude_step * i. Every algorithm plans against these heights
+    (conservatively: station links from the highest drone, drone-drone links within the horizontal range
+    sqrt(d^2 - ((n - 1) altitude_step)^2)) and ``check_plan`` checks each drone at its own height; 0 plans
+    every drone at one height, as the thesis and the original did (what reproduces their figures).
     """
     agents: List[str] = dataclasses.field(default_factory=lambda: ['uav0', 'uav1', 'uav2'])
     agents_hover_height: float = AGENTS_HOVER_HEIGHT
@@ -84,6 +89,7 @@ class PlannerConfig:
     time_limit_s: float = 20.0
     transition_check: str = 'auto'
     max_memory_mb: float = 1024.0
+    altitude_step: float = ALTITUDE_STEP
 
     def validated(self):
         """A copy with normalised types; :class:`PlanningError` for a value that cannot work."""
@@ -126,6 +132,7 @@ class PlannerConfig:
         number('c_power')
         number('time_limit_s')
         number('max_memory_mb')
+        number('altitude_step', allow_zero=True)
         integer('depth_exit', 1)
         integer('retry_threshold', 1)
         integer('early_exit', 1)

@@ -106,7 +106,8 @@ class FleetPlanner(object):
                     self.cross[(c, int(q))] = (a, b)
         self.xy = problem.xy
         self.ij = problem.ij
-        self.range2 = (self.rule.range + EPS) ** 2
+        self.range2 = (problem.agent_range + EPS) ** 2  # drone-drone, horizontal (altitude stagger margin)
+        self.station_range2 = (self.rule.range + EPS) ** 2
         self.work = {'variants': 0, 'steps_simulated': 0, 'improved_poses': 0}
         self.stopped_on_time = False
 
@@ -145,10 +146,10 @@ class FleetPlanner(object):
         sx, sy = self.rule.station
         d2 = (m[0] - sx) ** 2 + (m[1] - sy) ** 2
         if not self.rule.ground:
-            d2 += self.rule.height ** 2
+            d2 += self.problem.station_height ** 2
         if self.rule.mode == 'original':
             return d2 < self.rule.range ** 2
-        return d2 <= self.range2
+        return d2 <= self.station_range2
 
     def _mid(self, p, q):
         """Where a drone moving p -> q is when the straight moves end (synchronous model)."""

@@ -11,6 +11,12 @@ Mesh rules (``mesh_constraint``), with d the mesh range:
 - ``pairwise``: every two agents at most d apart and some agent at most d from the station;
 - ``original``: some agent strictly closer than d to the station (the original code with several agents).
 
+Altitude stagger (``altitude_step``, pegasus_controller's): agent i flies at agents_hover_height +
+altitude_step * i. ``check_plan`` checks every agent at its own height. The planners' link tables are per cell,
+not per drone, so they use a conservative margin valid for any assignment of drones to cells: a station link
+from the highest drone's height, a drone-drone link within the horizontal range sqrt(d^2 - ((n - 1) step)^2)
+(the largest height difference between two of n drones). altitude_step 0: every drone at one height.
+
 Between two lockstep indices the drones fly straight from their k-th to their (k+1)-th pose. Whether the rule
 must also hold on the way (``transition_check``):
 - ``poses``: only at the lockstep poses (the thesis and the original);
@@ -53,6 +59,21 @@ class MeshRule(object):
         self.height = float(config.agents_hover_height)
         self.station = tuple(config.control_station_position)
         self.ground = config.station_distance == 'ground'
+        self.altitude_step = float(getattr(config, 'altitude_step', 0.0))
+        self.agents = list(getattr(config, 'agents', []))
+
+    def flight_height(self, index, z=None):
+        """The height agent ``index`` flies a pose of height ``z`` (default: the hover height) at."""
+        return (self.height if z is None else z) + self.altitude_step * index
+
+    def top_height(self, n):
+        """The highest of ``n`` staggered drones' heights (what the planners' station links assume)."""
+        return self.flight_height(max(0, n - 1))
+
+    def planning_range(self, n):
+        """Horizontal range within which any two of ``n`` staggered drones are in range (the planners')."""
+        rise = self.altitude_step * max(0, n - 1)
+        return math.sqrt(max(0.0, self.range * self.range - rise * rise))
 
     def station_distance(self, x, y, z=None):
         dx, dy = x - self.station[0], y - self.station[1]
@@ -154,11 +175,15 @@ class CoverageProblem(object):
         # neighbour[c][code]: the cell reached from c with a move code, or -1
         self.neighbour = [[index.get((i + di, j + dj), -1) for di, dj in MOVES] for i, j in self.cells]
         self.neighbour_array = np.array(self.neighbour, dtype=np.int64).reshape(-1, 9)
-        self.station_ok = np.array([self.rule.station_link(x, y) for x, y in self.xy], dtype=bool)
+        # the altitude stagger, conservatively for any drone on any cell (module docstring)
+        self.station_height = self.rule.top_height(self.n_agents)
+        self.agent_range = self.rule.planning_range(self.n_agents)
+        self.station_ok = np.array([self.rule.station_link(x, y, self.station_height) for x, y in self.xy],
+                                   dtype=bool)
         # V x V booleans, computed in row blocks so that no V x V float array is ever allocated
         self.link = np.zeros((self.V, self.V), dtype=bool)
         block = max(1, LINK_BLOCK // max(1, self.V))
-        limit = (self.rule.range + EPS) ** 2
+        limit = (self.agent_range + EPS) ** 2
         for start in range(0, self.V, block):
             part = self.xy[start:start + block, None, :] - self.xy[None, :, :]
             self.link[start:start + block] = (part * part).sum(axis=2) <= limit
@@ -190,7 +215,7 @@ class CoverageProblem(object):
                 f = np.where(diagonal, self.diagonal_fraction, 1.0)[:, :, None]
                 M = self.xy[P] + f * (self.xy[Q] - self.xy[P])
                 gap = M[:, :, None, :] - M[:, None, :, :]
-                A = A & ((gap * gap).sum(axis=3) <= (self.rule.range + EPS) ** 2)
+                A = A & ((gap * gap).sum(axis=3) <= (self.agent_range + EPS) ** 2)
                 s = s & self._station_array(M)
         return self._rule_array(s, A)
 
@@ -198,7 +223,7 @@ class CoverageProblem(object):
         sx, sy = self.rule.station
         d2 = (M[..., 0] - sx) ** 2 + (M[..., 1] - sy) ** 2
         if not self.rule.ground:
-            d2 = d2 + self.rule.height ** 2
+            d2 = d2 + self.station_height ** 2
         if self.rule.mode == 'original':
             return d2 < self.rule.range ** 2
         return d2 <= (self.rule.range + EPS) ** 2
@@ -319,7 +344,9 @@ def lockstep_positions(paths):
 def check_plan(paths, config, grid_size=None, viewpoints=None):
     """Every constraint at every lockstep index of ``paths`` (agent -> list of (x, y[, z, yaw])).
 
-    Index k puts every agent at its k-th pose; an agent whose path has ended stays at its last pose. Checked:
+    Index k puts every agent at its k-th pose; an agent whose path has ended stays at its last pose. Agent i (its
+    place in ``config.agents``, else in ``paths``) flies at the pose's height + ``altitude_step`` * i, as the
+    controller flies it; the mesh links are checked at these heights. Checked:
     no two agents on one point, the mesh rule of ``config`` at every index and, with its ``transition_check``
     any_timing or synchronous, during every move from index k-1 to k (see the module docstring), no swaps and no
     crossing of two agents' moves between consecutive indices, at least one agent moving at each index, and with
@@ -332,8 +359,9 @@ def check_plan(paths, config, grid_size=None, viewpoints=None):
     if any(len(paths[a]) == 0 for a in agents):
         return ['agent %s has an empty path' % a for a in agents if len(paths[a]) == 0]
     frames = lockstep_positions(paths)
-    points_of = [[(float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else rule.height) for p in frame]
-                 for frame in frames]
+    order = [rule.agents.index(a) if a in rule.agents else i for i, a in enumerate(agents)]
+    points_of = [[(float(p[0]), float(p[1]), rule.flight_height(order[a], float(p[2]) if len(p) > 2 else None))
+                  for a, p in enumerate(frame)] for frame in frames]
     vp = None
     if viewpoints is not None:
         vp = np.asarray(viewpoints, dtype=float).reshape(-1, 2)

@@ -27,7 +27,7 @@ from typing import List, Optional
 
 from shapely.geometry import Polygon
 
-from ..mission_defaults import ALTITUDE_STEP, CALIBRATION_DWELL, CALIBRATION_SIZE
+from ..mission_defaults import CALIBRATION_DWELL, CALIBRATION_SIZE
 from .geometry import PlanningError
 from .model import MeshRule, lockstep_positions
 
@@ -40,8 +40,9 @@ class FlightModel:
     """How the drones fly, for the plan's flight times (the planner's ``~`` parameters of the same names).
 
     Speeds in m/s (the simulated PX4's limits: MPC_XY_VEL_MAX 5, MPC_Z_VEL_MAX_UP 3, a descent between
-    MPC_Z_VEL_MAX_DN 1.5 and MPC_LAND_SPEED 0.7), times in s. ``calibration_size``, ``calibration_dwell`` and
-    ``altitude_step`` are pegasus_controller's parameters (one default for both). ``takeoff_positions``:
+    MPC_Z_VEL_MAX_DN 1.5 and MPC_LAND_SPEED 0.7), times in s. ``calibration_size`` and ``calibration_dwell`` are
+    pegasus_controller's parameters (one default for both; its ``altitude_step`` is the planner's
+    :class:`~pegasus_ros.planning.config.PlannerConfig` field, which these figures use). ``takeoff_positions``:
     [x, y] in pegasus_map per agent, in the order of ``agents`` (empty: every drone at the control station).
     ``stats_camera_file``: a camera_calibration YAML for the ground sampling distance and the overlaps when the
     planner's ``camera_file`` is not set (the grid then stays ``grid_size``). ``endurance_s``: flight time on a
@@ -54,7 +55,6 @@ class FlightModel:
     command_time: float = 1.0
     calibration_size: float = CALIBRATION_SIZE
     calibration_dwell: float = CALIBRATION_DWELL
-    altitude_step: float = ALTITUDE_STEP
     endurance_s: float = 1200.0
     takeoff_positions: List[List[float]] = dataclasses.field(default_factory=list)
     stats_camera_file: Optional[str] = None
@@ -64,8 +64,7 @@ class FlightModel:
         model = dataclasses.replace(self)
         for name, positive in (('horizontal_speed', True), ('climb_speed', True), ('descent_speed', True),
                                ('endurance_s', True), ('image_time', False), ('command_time', False),
-                               ('calibration_size', False), ('calibration_dwell', False),
-                               ('altitude_step', False)):
+                               ('calibration_size', False), ('calibration_dwell', False)):
             value = getattr(model, name)
             try:
                 if isinstance(value, bool):
@@ -127,7 +126,8 @@ def camera_figures(camera_file, hover_height, grid_size):
 
 
 def mesh_links(paths, rule):
-    """(longest station link, longest link between drones) the mesh rule needs over the lockstep plan, m.
+    """(longest station link, longest link between drones) the mesh rule needs over the lockstep plan, m, with
+    each drone at its flown height (``altitude_step``).
 
     At each index: ``connected``, the longest station and drone-to-drone edges of the minimum spanning tree of
     station and drones (the tree minimises the longest link any connection needs); ``pairwise``, the drone
@@ -135,8 +135,10 @@ def mesh_links(paths, rule):
     link is needed: None). One drone: None between drones.
     """
     worst_station, worst_pair = 0.0, None
+    order = [rule.agents.index(a) if a in rule.agents else i for i, a in enumerate(paths)]
     for frame in lockstep_positions(paths):
-        points = [(float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else rule.height) for p in frame]
+        points = [(float(p[0]), float(p[1]), rule.flight_height(order[a], float(p[2]) if len(p) > 2 else None))
+                  for a, p in enumerate(frame)]
         station = [rule.station_distance(*p) for p in points]
         n = len(points)
         if rule.mode == 'connected':
@@ -187,7 +189,7 @@ def plan_stats(polygon, result, config, flight=None):
     origin = (0.0, 0.0)
     v, command = flight.horizontal_speed, flight.command_time
 
-    heights = {a: hover + flight.altitude_step * i for i, a in enumerate(agents)}
+    heights = {a: hover + config.altitude_step * i for i, a in enumerate(agents)}
     take_off = max([heights[a] / flight.climb_speed + command for a in agents] + [0.0])
     square = flight.calibration_size
     calibration = 4.0 * (square / v + command + flight.calibration_dwell)
