@@ -18,6 +18,9 @@ from pegasus_ros.planning.fleet import FleetPlanner
 
 def config(**kw):
     kw.setdefault('agents_hover_height', 30.0)  # the thesis' simulation
+    # every drone at one height: these tests compare the cell tables with the metric rule exactly; the altitude
+    # stagger (where the cell tables are a conservative margin) is tested at the end of this file
+    kw.setdefault('altitude_step', 0.0)
     return PlannerConfig(**kw).validated()
 
 
@@ -190,3 +193,72 @@ def test_planner_checks_of_a_joint_step_agree_with_the_plan_checker(model, mode)
             assert fast == exact
         outcomes.add(fast)
     assert outcomes == {True, False}
+
+
+# -- the controller's altitude stagger: drone i flies at agents_hover_height + altitude_step * i ----------------
+
+def test_check_plan_flies_each_drone_at_its_staggered_height():
+    # a relays b: 40.0 m apart on the ground, 40.05 m with 2 m between their heights (range 40)
+    paths = {'a': [(10, 0), (20, 0)], 'b': [(50, 0), (60, 0)]}
+    base = dict(agents=['a', 'b'], mesh_distance=40, station_distance='ground', transition_check='poses')
+    assert check_plan(paths, config(**base)) == []
+    problems = check_plan(paths, config(altitude_step=2, **base))
+    assert len(problems) == 2 and all('mesh (connected)' in p and 'not connected' in p for p in problems), problems
+    # the height comes from the agent's place in config.agents: 39.9 m apart is in range 2 m apart in height
+    # (40.0 m) but not 4 m apart (40.1 m)
+    near = {'a': [(10, 0), (20, 0)], 'b': [(49.9, 0), (59.9, 0)]}
+    assert check_plan(near, config(altitude_step=2, **base)) == []
+    base['agents'] = ['a', 'middle', 'b']
+    assert len(check_plan(near, config(altitude_step=2, **base))) == 2
+    # the station link from the drone's own height (3d): (25, 5) is 39.4 m from the station at 30 m, 42.5 m at
+    # 34 m (the third drone's height); (20, 5) is in range at both
+    third = {'c': [(20, 5), (25, 5)]}
+    base = dict(agents=['a', 'b', 'c'], mesh_distance=40)
+    assert check_plan(third, config(**base)) == []
+    problems = check_plan(third, config(altitude_step=2, **base))
+    assert len(problems) == 1 and problems[0].startswith('index 1: mesh'), problems
+
+
+def test_the_cell_tables_are_a_safe_margin_for_staggered_drones():
+    cfg = config(agents=['a', 'b', 'c'], mesh_distance=40, altitude_step=2)
+    grid = generate_viewpoints([(0, 0), (80, 0), (80, 80), (0, 80)], 10)
+    problem = CoverageProblem(grid, cfg)
+    rule = MeshRule(cfg)
+    assert problem.station_height == 34.0 and problem.agent_range == pytest.approx(39.8, abs=0.01)
+    rng = random.Random(3)
+    outcomes = set()
+    for _ in range(400):
+        cells = rng.sample(range(problem.V), 3)
+        ok = problem.mesh_ok(cells)
+        if ok:  # whichever drone is on which cell, the rule holds at the flown heights
+            for order in itertools.permutations(range(3)):
+                points = [tuple(problem.xy[cells[i]]) + (rule.flight_height(k),) for k, i in enumerate(order)]
+                assert rule.violation(points) is None
+        outcomes.add(ok)
+    assert outcomes == {True, False}
+    # altitude_step 0: the tables of one height (the thesis' and the original's model)
+    flat = CoverageProblem(grid, config(agents=['a', 'b', 'c'], mesh_distance=40))
+    assert (flat.station_height, flat.agent_range) == (30.0, 40.0)
+    assert flat.link.sum() > problem.link.sum() and flat.station_ok.sum() > problem.station_ok.sum()
+
+
+@pytest.mark.parametrize('algorithm', ['fleet', 'lockstep', 'thesis'])
+def test_a_plan_at_one_height_breaks_in_flight_and_a_staggered_plan_does_not(algorithm):
+    # the thesis' 100 x 100 m square at mesh 40 with its three drones: grid distances of exactly 40 m
+    from pegasus_ros.planning import plan_coverage
+    square = [(0, 0), (100, 0), (100, 100), (0, 100)]
+    base = dict(mesh_distance=40, mesh_constraint='connected', algorithm=algorithm, time_limit_s=5)
+    flown = config(altitude_step=2, **base)
+    flat_plan = plan_coverage(square, config(**base))
+    assert check_plan(flat_plan.paths, config(**base)) == []
+    assert any('mesh' in p for p in check_plan(flat_plan.paths, flown))
+    plan = plan_coverage(square, flown)
+    assert check_plan(plan.paths, flown, grid_size=plan.grid_size, viewpoints=plan.viewpoints) == []
+    assert plan.stats['covered'] == plan.stats['reachable'] or algorithm == 'thesis'
+
+
+def test_one_drone_plans_the_same_with_and_without_a_stagger():
+    from pegasus_ros.planning import plan_coverage
+    square = [(0, 0), (40, 0), (40, 40), (0, 40)]
+    base = dict(agents=['uav0'], mesh_distance=40)
+    assert plan_coverage(square, config(**base)).paths == plan_coverage(square, config(altitude_step=5, **base)).paths
