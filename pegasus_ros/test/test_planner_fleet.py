@@ -48,9 +48,10 @@ def test_fleet_covers_a_medium_square_with_relays(n, ratio):
 
 
 def test_fleet_on_an_l_shaped_region_with_the_thesis_range():
-    # with 40 m of range at 30 m height both arms' ends need all four drones in a chain: the chain has to come
-    # back from one arm to reach the other
-    cfg = PlannerConfig(agents=drones(4), mesh_distance=40, algorithm='fleet')
+    # with 40 m of range at one height (altitude_step 0, as the thesis) both arms' ends need all four drones in a
+    # chain: the chain has to come back from one arm to reach the other (with the 2 m stagger the links of exactly
+    # 40 m are lost and the plan takes more poses, doc/planner-scaling.md)
+    cfg = PlannerConfig(agents=drones(4), mesh_distance=40, algorithm='fleet', altitude_step=0)
     result = plan_coverage(L_REGION, cfg)
     assert result.stats['viewpoints'] == 80
     assert_complete_and_valid(result, cfg, 2.0)

@@ -20,7 +20,8 @@ def square(w, h):
 
 L_SHAPE = [(0, 0), (60, 0), (60, 20), (20, 20), (20, 60), (0, 60)]
 
-# the original's runs (planner-baseline.md): viewpoints, total poses, uncovered
+# the original's runs (planner-baseline.md): viewpoints, total poses, uncovered. The original planned every
+# drone at one height: altitude_step 0 (set below) reproduces its model
 REFERENCE = {
     'real': (square(35, 40), dict(agents=['uav0'], mesh_distance=60, agents_hover_height=20, depth_exit=64,
                                   c_power=0.9, early_exit=224), 16, 16, 0),
@@ -45,7 +46,7 @@ def assert_valid(result, cfg):
 @pytest.mark.parametrize('name', sorted(REFERENCE))
 def test_thesis_algorithm_with_the_original_mesh_rule_is_at_least_as_good_as_the_original(name):
     polygon, params, viewpoints, poses, uncovered = REFERENCE[name]
-    cfg = PlannerConfig(algorithm='thesis', mesh_constraint='original', **params)
+    cfg = PlannerConfig(algorithm='thesis', mesh_constraint='original', altitude_step=0, **params)
     result = plan_coverage(polygon, cfg)
     assert_valid(result, cfg)
     assert result.stats['viewpoints'] == viewpoints

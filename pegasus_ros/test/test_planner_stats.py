@@ -149,8 +149,8 @@ def test_overlap_gaps_are_a_warning():
 
 
 @pytest.mark.parametrize('mode, station, pair', [
-    ('connected', 30.0, 30.0),   # tree: station - a (30 m), a - b (30 m)
-    ('pairwise', 30.0, 30.0),
+    ('connected', 30.0, math.hypot(30, 2)),   # tree: station - a (30 m), a - b (30 m, b flies 2 m higher)
+    ('pairwise', 30.0, math.hypot(30, 2)),
     ('original', 30.0, None),
 ])
 def test_mesh_links_are_the_longest_links_the_rule_needs(mode, station, pair):

@@ -14,6 +14,9 @@ def square(w, h):
 
 
 def config(n, mesh, height, **params):
+    # every drone at one height (altitude_step 0): the distances in these tests' comments are computed so; the
+    # stagger margin is tested in test_planner_constraints.py
+    params.setdefault('altitude_step', 0)
     return PlannerConfig(agents=['uav%d' % i for i in range(n)], mesh_distance=mesh, agents_hover_height=height,
                          algorithm='fleet', **params).validated()
 
