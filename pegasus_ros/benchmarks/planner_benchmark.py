@@ -14,8 +14,8 @@ largest of the runs), the number of constraint violations check_plan finds (alwa
 the relay lower bound on poses (planning/bounds.py), the number of indices whose mesh rule breaks once the
 drones fly at the controller's staggered heights (drone i at z + ALTITUDE_STEP * i: 0 for every plan made with
 that stagger; the original's reference rows plan with altitude_step 0, every drone at one height as the original
-did, to compare with its figures) and the verdict against the scenario's target. Each run is a separate process, so memory figures do not mix;
-a problem the planner refuses (memory bound) shows its message.
+did, to compare with its figures) and the verdict against the scenario's target. Each run is a separate process,
+so memory figures do not mix; a problem the planner refuses (memory bound) shows its message.
 
 --scaling plans near-square rectangles of 100, 300, 1,000 and 3,000 viewpoints (10 m grid, station at a corner,
 mesh 75 m, rule connected) with 1, 3, 5 and 10 drones, prints the table and the growth order fitted on it (time and
