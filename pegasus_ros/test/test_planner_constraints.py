@@ -254,7 +254,19 @@ def test_a_plan_at_one_height_breaks_in_flight_and_a_staggered_plan_does_not(alg
     assert any('mesh' in p for p in check_plan(flat_plan.paths, flown))
     plan = plan_coverage(square, flown)
     assert check_plan(plan.paths, flown, grid_size=plan.grid_size, viewpoints=plan.viewpoints) == []
+    assert plan.stats['altitude_model'] == 'stagger margin'
+    assert any('breaks the mesh rule' in note for note in plan.notes)
     assert plan.stats['covered'] == plan.stats['reachable'] or algorithm == 'thesis'
+
+
+def test_a_plan_at_one_height_that_holds_staggered_is_kept():
+    # mesh 75 m over 50 x 50 m: every link holds with 4 m between the heights, the one-height plan is the plan
+    from pegasus_ros.planning import plan_coverage
+    square = [(0, 0), (50, 0), (50, 50), (0, 50)]
+    base = dict(mesh_distance=75, algorithm='fleet')
+    plan = plan_coverage(square, config(altitude_step=2, **base))
+    assert plan.stats['altitude_model'] == 'one height, holds staggered'
+    assert plan.paths == plan_coverage(square, config(**base)).paths
 
 
 def test_one_drone_plans_the_same_with_and_without_a_stagger():

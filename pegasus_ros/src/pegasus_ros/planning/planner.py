@@ -126,6 +126,12 @@ def poses_from_cells(problem, cell_path, height, single):
 def plan_coverage(polygon, config=None):
     """Plan coverage paths for ``polygon`` (list of (x, y) in pegasus_map) with ``config``.
 
+    With an altitude stagger (``altitude_step`` > 0, several drones) the plan is first made with every drone at
+    one height and kept when ``check_plan`` finds its mesh rule holding at the controller's staggered heights
+    (the one-height links are a superset of the staggered ones, so its reachable viewpoints are the flown
+    ones); otherwise it is planned again with the stagger margin of :class:`CoverageProblem`. Either way the
+    plan holds at the flown heights; ``stats['altitude_model']`` says which was kept.
+
     Raises :class:`PlanningError` for an invalid polygon or configuration, a grid of more than max_cells cells,
     a problem that would need more than max_memory_mb (checked before the large tables are allocated), or no
     feasible start.
@@ -133,6 +139,22 @@ def plan_coverage(polygon, config=None):
     started = time.monotonic()
     config = (config or PlannerConfig()).validated()
     polygon = validate_polygon(polygon)
+    if config.altitude_step <= 0 or len(config.agents) < 2:
+        return _plan(polygon, config, started, 'one height' if len(config.agents) > 1 else 'one drone')
+    flat = _plan(polygon, dataclasses.replace(config, altitude_step=0.0), started, 'one height, holds staggered')
+    broken = set(p.split(':')[0] for p in check_plan(flat.paths, config) if ': mesh' in p)
+    if not broken:
+        flat.stats['planning_time_s'] = time.monotonic() - started
+        return flat
+    result = _plan(polygon, config, started, 'stagger margin')
+    result.notes.append('the plan with every drone at one height breaks the mesh rule at %d indices at the '
+                        "controller's staggered heights (altitude_step %.1f m): planned with the stagger margin"
+                        % (len(broken), config.altitude_step))
+    return result
+
+
+def _plan(polygon, config, started, altitude_model):
+    """plan_coverage on one link model (``config.altitude_step`` 0: one height; else the stagger margin)."""
     notes = []
     grid_size, note = resolve_grid_size(config)
     if note:
@@ -188,6 +210,7 @@ def plan_coverage(polygon, config=None):
         'transition_check': config.transition_check,
         'memory_estimate_mb': memory / (1024.0 * 1024.0),
         'steps': max(sizes),
+        'altitude_model': altitude_model,
     }
     stats.update(work)
     return PlanResult(grid_size=grid_size, viewpoints=viewpoints, paths=paths, uncovered=uncovered,

@@ -152,7 +152,8 @@ def _planner(fleet, network):
     survey, mesh = fleet.survey, fleet.mesh
     values = {'agents': fleet.names, 'agents_hover_height': survey.flight_height, 'mesh_distance': mesh.range,
               'mesh_constraint': mesh.rule, 'station_distance': mesh.station_distance,
-              # the plan's figures (flight time, images' footprints): the controller's square and stagger
+              # the controller's square (the plan's figures) and its altitude stagger (the plan's mesh links,
+              # its check and its figures)
               'calibration_size': survey.calibration_size, 'altitude_step': survey.altitude_step}
     if survey.camera:
         values.update(camera_file=survey.camera.calibration, front_overlap=survey.camera.front_overlap,
