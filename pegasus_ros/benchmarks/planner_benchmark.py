@@ -155,8 +155,11 @@ def run(polygon, params, algorithm, repeat=1):
     return best
 
 
-def lower_bound(polygon, params):
-    """The relay lower bound on poses (planning/bounds.py), computed in this process (not timed)."""
+def lower_bound(polygon, params, stats):
+    """The relay lower bound on poses (planning/bounds.py), computed in this process (not timed), on the link
+    model of the plan kept (``stats['altitude_model']``: one height, or the stagger margin)."""
+    if stats.get('altitude_model', '').startswith('one height'):
+        params = dict(params, altitude_step=0)
     config = PlannerConfig(**dict(SIMULATION, **params)).validated()
     problem = CoverageProblem(generate_viewpoints(polygon, config.grid_size, max_cells=config.max_cells), config)
     return relay_lower_bound(problem, start_cells(problem, []), problem.reachable_cells())['bound']
@@ -235,7 +238,7 @@ def scenarios(args):
                 print(table_row((name, algorithm, stats.get('refused') or stats.get('error'))))
                 continue
             ratio = '%.0fx' % (original[2] / stats['planning_time_s']) if original else '-'
-            stats['bound'] = lower_bound(polygon, params)
+            stats['bound'] = lower_bound(polygon, params, stats)
             row = (name, stats['algorithm'], stats['mesh_constraint'], stats['viewpoints'], stats['reachable'],
                    '/'.join(str(s) for s in stats['path_sizes']), stats['total_poses'],
                    '%.3f' % (stats['total_poses'] / max(1, stats['reachable'])), stats['bound'],
@@ -277,7 +280,7 @@ def scaling(args):
             if 'planning_time_s' not in stats:
                 print(table_row((V, n, stats.get('refused') or stats.get('error'))))
                 continue
-            stats['bound'] = lower_bound(square(10.0 * w, 10.0 * h), params)
+            stats['bound'] = lower_bound(square(10.0 * w, 10.0 * h), params, stats)
             print(table_row((stats['viewpoints'], n, stats['reachable'], stats['covered'], stats['total_poses'],
                              '%.3f' % (stats['total_poses'] / max(1, stats['reachable'])),
                              '%.3f' % (stats['bound'] / max(1, stats['reachable'])),

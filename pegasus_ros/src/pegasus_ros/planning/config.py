@@ -63,10 +63,11 @@ class PlannerConfig:
     ``max_memory_mb``: the planner estimates the memory a plan needs before allocating it and refuses a
     problem that would need more.
     ``altitude_step``: pegasus_controller's altitude stagger (one parameter for both): agent i (in the order of
-    ``agents``) flies at agents_hover_height + altitude_step * i. Every algorithm plans against these heights
-    (conservatively: station links from the highest drone, drone-drone links within the horizontal range
-    sqrt(d^2 - ((n - 1) altitude_step)^2)) and ``check_plan`` checks each drone at its own height; 0 plans
-    every drone at one height, as the thesis and the original did (what reproduces their figures).
+    ``agents``) flies at agents_hover_height + altitude_step * i. ``check_plan`` checks each drone at its own
+    height; every algorithm (thesis included) keeps its plan at one height when that holds at these heights and
+    otherwise plans with a margin (station links from the highest drone, drone-drone links within the
+    horizontal range sqrt(d^2 - ((n - 1) altitude_step)^2)); see ``plan_coverage``. 0 plans every drone at one
+    height, as the thesis and the original did (what reproduces their figures).
     """
     agents: List[str] = dataclasses.field(default_factory=lambda: ['uav0', 'uav1', 'uav2'])
     agents_hover_height: float = AGENTS_HOVER_HEIGHT
