@@ -100,6 +100,9 @@ def test_the_thesis_three_drone_simulation_plan():
     assert stats['area_m2'] == pytest.approx(2500.0) and stats['viewpoints'] == 25
     assert stats['uncovered'] == 0 and stats['unreachable'] == 0
     assert list(stats['agents']) == ['uav0', 'uav1', 'uav2']
+    # the controller's stagger: the heights flown, and which link model the plan was kept on
+    assert stats['altitude_step_m'] == 2.0 and stats['altitude_model'] == result.stats['altitude_model']
+    assert [stats['agents'][a]['height_m'] for a in config.agents] == [30.0, 32.0, 34.0]
     assert stats['images_expected'] == 25 + result.stats['revisits'] - sum(
         len(p) - len({(round(q[0], 3), round(q[1], 3)) for q in p}) for p in result.paths.values())
     for name, length in zip(config.agents, result.stats['path_lengths_m']):

@@ -273,6 +273,8 @@ def plan_stats(polygon, result, config, flight=None):
         ('mesh_constraint', config.mesh_constraint),
         ('mesh_distance_m', float(config.mesh_distance)),
         ('transition_check', result.stats.get('transition_check', config.transition_check)),
+        ('altitude_step_m', float(config.altitude_step)),
+        ('altitude_model', result.stats.get('altitude_model')),
         ('max_station_distance_m', station_link),
         ('max_inter_agent_distance_m', pair_link),
         ('steps', steps),
