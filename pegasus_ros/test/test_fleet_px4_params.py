@@ -167,8 +167,12 @@ def test_the_planner_and_the_controller_accept_the_fleets_parameters():
     planner = planner_config.PlannerConfig(**{k: v for k, v in values.items() if k in planning}).validated()
     assert (planner.agents, planner.agents_hover_height, planner.mesh_distance, planner.grid_size) == \
         (['uav0', 'uav1', 'uav2'], 30.0, 40.0, 10.0)
-    # the controller's stagger reaches the planner, which plans against it
+    # the fleet file's stagger reaches the planner, which plans against it, and the controller, which flies it
     assert planner.altitude_step == 2.0
+    steep = dataclasses.replace(fleet, survey=dataclasses.replace(fleet.survey, altitude_step=3.5))
+    assert planner_config.PlannerConfig(**{k: v for k, v in node_parameters(steep, 'planner').items()
+                                           if k in planning}).validated().altitude_step == 3.5
+    assert node_parameters(steep, 'controller')['altitude_step'] == 3.5
     # the rest: the plan's figures (the planner node's flight model)
     flight = FlightModel(**{k: v for k, v in values.items() if k not in planning}).validated()
     assert flight.calibration_size == 5.0 and flight.stats_camera_file
