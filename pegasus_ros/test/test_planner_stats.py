@@ -77,11 +77,11 @@ def test_a_lawnmower_over_the_thesis_square_from_the_station():
 
 def test_revisited_poses_take_no_second_image_and_lockstep_waits_for_the_slowest():
     config = PlannerConfig(agents=['a', 'b'], agents_hover_height=10, mesh_distance=100,
-                           mesh_constraint='pairwise').validated()
+                           mesh_constraint='pairwise', altitude_step=0).validated()
     paths = {'a': [(10.0, 0.0, 10.0, 0.0), (20.0, 0.0, 10.0, 0.0), (10.0, 0.0, 10.0, 0.0)],
              'b': [(0.0, 10.0, 10.0, 0.0)]}
     flight = FlightModel(horizontal_speed=10, climb_speed=10, descent_speed=10, image_time=5, command_time=0,
-                         calibration_size=0, calibration_dwell=0, altitude_step=0)
+                         calibration_size=0, calibration_dwell=0)
     stats = plan_stats(SQUARE_50, result_of(paths, [(10, 0), (20, 0), (0, 10)]), config, flight)
     assert stats['agents']['a']['images'] == 2 and stats['agents']['b']['images'] == 1
     assert stats['images_expected'] == 3 and stats['steps'] == 3
@@ -100,6 +100,9 @@ def test_the_thesis_three_drone_simulation_plan():
     assert stats['area_m2'] == pytest.approx(2500.0) and stats['viewpoints'] == 25
     assert stats['uncovered'] == 0 and stats['unreachable'] == 0
     assert list(stats['agents']) == ['uav0', 'uav1', 'uav2']
+    # the controller's stagger: the heights flown, and which link model the plan was kept on
+    assert stats['altitude_step_m'] == 2.0 and stats['altitude_model'] == result.stats['altitude_model']
+    assert [stats['agents'][a]['height_m'] for a in config.agents] == [30.0, 32.0, 34.0]
     assert stats['images_expected'] == 25 + result.stats['revisits'] - sum(
         len(p) - len({(round(q[0], 3), round(q[1], 3)) for q in p}) for p in result.paths.values())
     for name, length in zip(config.agents, result.stats['path_lengths_m']):
@@ -149,8 +152,8 @@ def test_overlap_gaps_are_a_warning():
 
 
 @pytest.mark.parametrize('mode, station, pair', [
-    ('connected', 30.0, 30.0),   # tree: station - a (30 m), a - b (30 m)
-    ('pairwise', 30.0, 30.0),
+    ('connected', 30.0, math.hypot(30, 2)),   # tree: station - a (30 m), a - b (30 m, b flies 2 m higher)
+    ('pairwise', 30.0, math.hypot(30, 2)),
     ('original', 30.0, None),
 ])
 def test_mesh_links_are_the_longest_links_the_rule_needs(mode, station, pair):
