@@ -19,6 +19,7 @@ catkin_install_python(PROGRAMS
   scripts/pegasus_network_status_util_node.py
   scripts/pegasus_image_rectify.py
   scripts/pegasus_map_builder.py
+  scripts/pegasus_live_map.py
   scripts/pegasus_origin.py
   scripts/pegasus_region.py
   scripts/pegasus_display.py

@@ -159,7 +159,8 @@ def test_the_gcs_runs_the_planner_the_controller_an_image_client_per_drone_and_t
         '/pegasus_map_builder': ('pegasus_ros', 'pegasus_map_builder.py'),
         '/pegasus_origin': ('pegasus_ros', 'pegasus_origin.py'),
         '/pegasus_region': ('pegasus_ros', 'pegasus_region.py'),
-        '/pegasus_display': ('pegasus_ros', 'pegasus_display.py'), '/rviz': ('rviz', 'rviz')}
+        '/pegasus_display': ('pegasus_ros', 'pegasus_display.py'), '/rviz': ('rviz', 'rviz'),
+        '/pegasus_live_map': ('pegasus_ros', 'pegasus_live_map.py')}
     assert resolved.private('/pegasus_planner') == node_parameters(fleet, 'planner')
     # the operator's station: the fleet's origin (over operator_station.launch's thesis origin) and drones
     origin = resolved.private('/pegasus_origin')
@@ -190,6 +191,11 @@ def test_the_gcs_runs_the_planner_the_controller_an_image_client_per_drone_and_t
     assert (builder['engine'], builder['node_url'], builder['out_dir']) == ('odm', 'http://nodeodm:3000',
                                                                            os.path.join(str(tmp_path), 'map'))
     assert builder['camera_files'] == ['uav0=' + MOBIUS, 'uav1=' + MOBIUS]
+    # the live map beside the map builder: a folder of its own; the mission waits for its final map
+    live = resolved.private('/pegasus_live_map')
+    assert (live['agents'], live['camera_file']) == (['uav0', 'uav1'], MOBIUS)
+    assert live['out_dir'] == os.path.join(str(tmp_path), 'live_map')
+    assert resolved.resolve('/pegasus_mission', mission['map_finish_service']) == '/pegasus_live_map/finish'
     assert sorted(os.listdir(os.path.join(str(tmp_path), 'launch'))) == ['gcs.yaml', 'image_clients.launch']
 
 
@@ -204,7 +210,7 @@ def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp
                  'pegasus_image_subscriber']
     assert set(resolved.nodes) == {'/%s/%s' % (n, node) for n in names for node in per_drone} | {
         '/pegasus_net_sim', '/pegasus_planner', '/pegasus_controller', '/pegasus_network_status_util_node',
-        '/pegasus_mission'}
+        '/pegasus_mission', '/pegasus_live_map'}
     fleet = load_fleet(os.path.join(str(tmp_path), 'fleet.yaml'))
     assert fleet.names == names
     emulator = resolved.private('/pegasus_net_sim')
@@ -254,6 +260,11 @@ def test_every_argument_of_the_simulated_mission_still_reaches_its_node(tmp_path
     assert (simulated['origin_lat'], simulated['origin_lon']) == (47.4, 8.5)  # the simulated world moves along
     assert resolved.private('/uav1/pegasus_image_subscriber')['save_directory'] == '/srv/images'
     assert resolved.node('/uav0/pegasus_commander')['output'] == 'screen'
+    # the live map into the mission's map folder, where the offline builder would write
+    assert resolved.private('/pegasus_live_map')['out_dir'] == os.path.join(str(tmp_path), 'map')
+    off = resolve(MISSION_LAUNCH, ['count:=1', 'output_dir:=%s' % tmp_path, 'live_map:=false'])
+    assert off.error is None, off.error
+    assert '/pegasus_live_map' not in off.nodes and 'map_finish_service' not in off.private('/pegasus_mission')
 
 
 def test_the_simulated_mission_flies_a_fleet_file_of_any_names(tmp_path):

@@ -26,6 +26,7 @@ NODE_MODULES = {
     'net_sim': 'pegasus_ros.nodes.net_sim_node',
     'origin': 'pegasus_ros.nodes.origin_node',
     'display': 'pegasus_ros.nodes.display_node',
+    'live_map': 'pegasus_ros.nodes.live_map_node',
 }
 EXTERNAL = {  # the parameters of nodes of other packages that the fleet sets
     'mavros': {'fcu_url', 'gcs_url', 'target_system_id', 'target_component_id', 'fcu_protocol'},
@@ -38,7 +39,8 @@ BUNDLES = {
     'sim_drone': {'pegasus_sim_uav': 'sim_uav', 'pegasus_sim_camera': 'sim_camera',
                   'pegasus_commander': 'commander', 'pegasus_image_publisher': 'image_publisher'},
     'gcs': {'pegasus_planner': 'planner', 'pegasus_controller': 'controller', 'pegasus_mission': 'mission',
-            'pegasus_map_builder': 'map_builder', 'pegasus_origin': 'origin', 'pegasus_display': 'display'},
+            'pegasus_map_builder': 'map_builder', 'pegasus_origin': 'origin', 'pegasus_display': 'display',
+            'pegasus_live_map': 'live_map'},
 }
 
 

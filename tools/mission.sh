@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The main job: the headless simulated mission. Called by './pegasus mission [name:=value ...]' inside the
 # workspace environment: simulated drones (PX4 + camera stand-ins) with their commanders and image servers, the
-# GCS (planner, controller, image clients) and pegasus_mission playing the operator, all on a master of its own
-# (pegasus_ros/launch/mission_sim.launch); then the map from the images, then the report.
+# GCS (planner, controller, image clients, the live map) and pegasus_mission playing the operator, all on a master
+# of its own (pegasus_ros/launch/mission_sim.launch); then the report. The map: with the live map (the default)
+# pegasus_live_map builds it during the flight and pegasus_mission waits for its final map before the launch ends;
+# with live_map:=false (or when the live map left no final map) pegasus_map_builder builds it after the flight.
 #
 # The arguments are checked first (the launch file's own <arg>s, plus verbose:=true): a wrong one ends here with
 # the reason and exit status 2, before anything starts. roslaunch's output and every node's log go to
@@ -72,8 +74,21 @@ if [ -f "$OUT/mission_report.json" ]; then
   [ "$result" = completed ] || status=1
   python3 -c 'import json, sys; from pegasus_ros.console.format import links_lines
 print("\n".join(links_lines(json.load(open(sys.argv[1])).get("links"))))' "$OUT/mission_report.json" || true
-  # The map (thesis 3.3.5): structure from motion on the mission's images, after the flight (PEGASUS_MAP=0 skips).
-  if [ $status = 0 ] && [ "$interrupted" = 0 ] && [ "${PEGASUS_MAP:-1}" != 0 ]; then
+  # The map (thesis 3.3.5): the live map's, finished when the mission ended; otherwise structure from motion on
+  # the mission's images, after the flight (PEGASUS_MAP=0 skips it).
+  live_map_ok=0
+  if [ "$PEGASUS_LIVE_MAP" = true ] && [ -f "$OUT/map/map_report.json" ]; then
+    live_map_ok=1
+    stage "map: the live map's, finished as the mission ended (pegasus_live_map; log in logs/latest/)"
+    python3 - "$OUT/mission_report.json" <<'PY' || true
+import json, sys
+m = json.load(open(sys.argv[1])).get('live_map') or {}
+print('        %s; ready %.1f s after the mission ended' % (m.get('message', 'final map written'), m.get('seconds') or 0.0))
+PY
+  elif [ "$PEGASUS_LIVE_MAP" = true ] && [ $status = 0 ] && [ "$interrupted" = 0 ]; then
+    stage "map: the live map left no final map (see logs/latest/pegasus_live_map*.log): building it after the flight"
+  fi
+  if [ $status = 0 ] && [ "$interrupted" = 0 ] && [ "${PEGASUS_MAP:-1}" != 0 ] && [ "$live_map_ok" = 0 ]; then
     images=$(find "$OUT/images" -maxdepth 1 -name '*.jpeg' 2>/dev/null | wc -l)
     stage "map: structure from motion on the $images images (pegasus_map_builder, sfm engine; log in logs/map_builder.log)"
     map_command=(rosrun pegasus_ros pegasus_map_builder.py "$OUT/images" --out "$OUT/map"
@@ -84,7 +99,12 @@ print("\n".join(links_lines(json.load(open(sys.argv[1])).get("links"))))' "$OUT/
     python3 -m pegasus_ros.console.cli follow "$OUT/logs/map_builder.log" --pid "$map_pid" --label map || true
     if wait "$map_pid"; then map_ok=0; else map_ok=$?; fi
     trap - INT TERM
-    if [ "$map_ok" = 0 ]; then
+    if [ "$map_ok" != 0 ]; then
+      stage "map: building failed, see $OUT/logs/map_builder.log"
+      status=1
+    fi
+  fi
+  if [ -f "$OUT/map/map_report.json" ] && [ "${PEGASUS_MAP:-1}" != 0 ]; then
       python3 - "$OUT/map/map_report.json" <<'PY' || true
 import json, sys
 r = json.load(open(sys.argv[1]))
@@ -92,10 +112,6 @@ print('        %s of %s images registered, %s points, reprojection error %.2f px
       % (r.get('images_registered'), r.get('images_total'), r.get('points'),
          r.get('mean_reprojection_error_px') or 0.0, 100.0 * (r.get('ground_sampling_distance_m') or 0.0)))
 PY
-    else
-      stage "map: building failed, see $OUT/logs/map_builder.log"
-      status=1
-    fi
   fi
   stage "report: plan and flight figures, tracks for Google Earth and QGIS"
   rosrun pegasus_ros pegasus_report.py "$OUT" || status=1

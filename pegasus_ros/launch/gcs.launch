@@ -4,7 +4,9 @@
        image client per drone (/NAME/pegasus_image_subscriber, /NAME/grab_image), the network status node and,
        with gui, the operator's station (origin, region editor, fleet display, rviz); with mission:=true
        pegasus_mission plays the operator (region, start; the origin too without gui) and ends the launch with
-       the mission; with a map_engine the map builder builds the map when the mission completes.
+       the mission; with live_map (the default) pegasus_live_map builds the map as the images arrive and finishes
+       it when the mission ends (pegasus_mission waits for it); with a map_engine the map builder builds the map
+       when the mission completes.
          roslaunch pegasus_ros gcs.launch fleet_file:=fleet.yaml gui:=true
        Every value comes from the fleet file (pegasus_fleet.py params FLEET ROLE prints them); a bad file stops
        roslaunch before anything starts, with the fields and the reasons. -->
@@ -17,6 +19,7 @@
        doc="the mission report, the images, the map and the launch files written from the fleet file"/>
   <arg name="image_dir" default="$(arg output_dir)/images"/>
   <arg name="map_engine" default="none" doc="none | sfm | odm: build the map when the mission completes"/>
+  <arg name="live_map" default="true" doc="true: pegasus_live_map builds the map while the drones fly and finishes it when the mission ends (into output_dir/map; output_dir/live_map beside a map_engine)"/>
   <arg name="node_url" default="" doc="NodeODM or ClusterODM URL for map_engine:=odm"/>
   <arg name="mission_timeout" default="" doc="s (pegasus_mission's default 900)"/>
   <!-- direct: UDP straight to the drones' addresses; ns3: through the mesh emulator (pegasus_net_sim, started
@@ -55,8 +58,17 @@
       <param name="mission_timeout" value="$(arg mission_timeout)" if="$(eval arg('mission_timeout') != '')"/>
       <!-- the emulator needs 15-30 s before it forwards -->
       <param name="ready_topic" value="/pegasus_net_sim/ready" if="$(eval network == 'ns3')"/>
+      <!-- the mission ends the launch: it waits for the live map's final map first -->
+      <param name="map_finish_service" value="pegasus_live_map/finish" if="$(arg live_map)"/>
     </node>
   </group>
+
+  <!-- the map while the drones fly: the image clients' records in, mosaic, refined map and coverage out for rviz
+       (pegasus/live_map/...), the final map in out_dir when the mission ends -->
+  <node if="$(arg live_map)" pkg="pegasus_ros" type="pegasus_live_map.py" name="pegasus_live_map"
+        output="$(arg output)">
+    <param name="out_dir" value="$(eval output_dir + ('/map' if map_engine == 'none' else '/live_map'))"/>
+  </node>
 
   <group if="$(eval map_engine != 'none')">
     <include file="$(find pegasus_ros)/launch/map_builder.launch">
@@ -76,7 +88,8 @@
     <!-- with mission:=true pegasus_mission publishes the region and starts the mission -->
     <arg name="auto_plan" value="$(eval 'false' if mission else '')"/>
     <arg name="gps_topic" value="$(arg gps_topic)"/>
-    <arg name="orthophoto_file" value="$(arg output_dir)/map/orthophoto.tif"/>
+    <!-- the map builder's orthophoto; the live map draws its own -->
+    <arg name="orthophoto_file" value="$(eval '' if live_map and map_engine == 'none' else output_dir + '/map/orthophoto.tif')"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 

@@ -23,6 +23,8 @@
   <arg name="movement" default=""/>
   <arg name="mission_timeout" default="" doc="s (node default 900)"/>
   <arg name="output" default="log"/>
+  <!-- live_map:=false: no pegasus_live_map; ./pegasus mission then builds the map after the flight -->
+  <arg name="live_map" default="true"/>
   <!-- direct: UDP straight between GCS and drones; ns3: through pegasus_net_sim (the mesh emulated with ns-3,
        OLSR, nodes following the drones), as the thesis' simulation did -->
   <arg name="network" default="direct"/>
@@ -73,6 +75,7 @@
     <arg name="network" value="$(arg network)"/>
     <arg name="insecure" value="$(arg insecure)"/>
     <arg name="output" value="$(arg output)"/>
+    <arg name="live_map" value="$(arg live_map)"/>
   </include>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="pegasus_record"

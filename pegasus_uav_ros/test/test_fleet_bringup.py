@@ -114,7 +114,9 @@ def test_a_bundle_is_its_nodes_roles_by_node_name():
                    'pegasus_mission': {'publish_origin': False},  # origin auto: the GCS's GPS
                    'pegasus_map_builder': node_parameters(fleet, 'map_builder'),
                    'pegasus_origin': {'local_xy_origin': 'auto'},
-                   'pegasus_display': node_parameters(fleet, 'display')}
+                   'pegasus_display': node_parameters(fleet, 'display'),
+                   'pegasus_live_map': node_parameters(fleet, 'live_map')}
+    assert gcs['pegasus_live_map']['agents'] == fleet.names
     assert gcs['pegasus_map_builder']['camera_files'][1].startswith('uav1=/')
 
 

@@ -8,8 +8,8 @@ user's).
 Checks every argument against the launch file's own ``<arg>`` list (:mod:`pegasus_ros.console.launch_args`);
 a wrong one ends with ``pegasus mission: <argument>: <why>`` on stderr and exit status 2. Otherwise it writes
 ``FILE``, shell assignments for mission.sh to source (``PEGASUS_OUT``, ``PEGASUS_VERBOSE``, ``PEGASUS_NETWORK``,
-``PEGASUS_ORIGIN`` (LAT,LON,ALT), ``PEGASUS_ARGS``: the roslaunch arguments), and prints the banner: the real
-region, drone count and network.
+``PEGASUS_ORIGIN`` (LAT,LON,ALT), ``PEGASUS_LIVE_MAP`` (true or false: the launch file's ``live_map``),
+``PEGASUS_ARGS``: the roslaunch arguments), and prints the banner: the real region, drone count and network.
 
 ``follow``: while process PID runs, a live line with the latest progress that a command writing tqdm bars (the
 map builder) has logged in LOG_FILE: its stage, count and the time so far (redrawn on a terminal, a plain line
@@ -88,12 +88,14 @@ def check(argv):
     out_dir = os.path.abspath(os.path.expanduser(values.pop('output_dir', options.output)))
     verbose = values.pop('verbose', 'false').lower() in ('true', '1')
     network = values.get('network', effective(values, declared, 'network') or 'direct')
+    live_map = effective(values, declared, 'live_map') or 'false'
     origin = [values.get(key) or str(default) for key, default in zip(
         ('origin_latitude', 'origin_longitude', 'origin_altitude'), THESIS_ORIGIN)]
     lines = ['PEGASUS_OUT=%s' % shlex.quote(out_dir),
              'PEGASUS_ORIGIN=%s' % shlex.quote(','.join(origin)),
              'PEGASUS_VERBOSE=%s' % ('true' if verbose else 'false'),
              'PEGASUS_NETWORK=%s' % shlex.quote(network),
+             'PEGASUS_LIVE_MAP=%s' % ('false' if live_map.lower() in ('false', '0') else 'true'),
              'PEGASUS_ARGS=(%s)' % ' '.join(shlex.quote('%s:=%s' % item) for item in values.items())]
     atomic_write(options.shell, '\n'.join(lines) + '\n')
     print(banner(values, declared, network, out_dir))

@@ -166,6 +166,7 @@ RULES = {
     'verbose': boolean,
     'record': boolean,
     'gui': boolean,
+    'live_map': boolean,
     'key_file': existing_file,
     'fleet_file': existing_file,
 }

@@ -27,6 +27,9 @@ the heartbeat replies, battery, progress, status changes and link SNR; the missi
     ``/pegasus_net_sim/ready`` when the traffic goes through the network emulator; ``~ready_timeout`` (120 s).
     ``~start_service`` (str, ``start_mission``); ``~mission_timeout`` (float, 900 s): a mission still running
     then is aborted through ``abort_mission`` and counts as failed.
+    ``~map_finish_service`` (str, ''): a std_srvs/Trigger service to call when the mission has ended and to wait
+    for before the report is written (``/pegasus_live_map/finish``: the live map's final map, so that the launch
+    ends after it); its answer goes into the report as ``live_map``; ``~map_finish_timeout`` (float, 120 s).
     ``~record_period`` (float, 10 s): how often plan.json and tracks.json are rewritten; ``~track_interval``
     (1 s), ``~snr_interval`` (1 s): samples closer than this are averaged; ``~max_points`` (int, 3600) per
     series; ``~snr_topic_prefix`` (``pegasus/network/snr``).
@@ -44,7 +47,7 @@ the heartbeat replies, battery, progress, status changes and link SNR; the missi
 All names are relative: in the root namespace (mission_sim.launch) they are ``/local_xy_origin``,
 ``/pegasus/...``, as the planner's and the controller's.
 :Service clients:
-    ``start_mission``, ``abort_mission`` (std_srvs/Trigger).
+    ``start_mission``, ``abort_mission`` (std_srvs/Trigger); ``~map_finish_service`` when set.
 """
 import dataclasses
 import json
@@ -88,6 +91,8 @@ class MissionRunnerOptions:
     ready_timeout: float = 120.0
     start_service: str = 'start_mission'
     mission_timeout: float = 900.0
+    map_finish_service: str = ''
+    map_finish_timeout: float = 120.0
     record_period: float = 10.0
     track_interval: float = 1.0
     snr_interval: float = 1.0
@@ -325,6 +330,24 @@ class MissionRunner(object):
         report = dict(self._state['report'])
         return report.get('result') == 'completed', report
 
+    def finish_map(self, service, timeout):
+        """{success, message, seconds} of the map's finish service (waited for up to ``timeout`` s)."""
+        started = rospy.get_time()
+        try:
+            rospy.wait_for_service(service, timeout=timeout)
+            proxy = rospy.ServiceProxy(service, Trigger)
+            answer = [None]
+            thread = threading.Thread(target=lambda: answer.__setitem__(0, proxy()), daemon=True)
+            thread.start()
+            thread.join(max(1.0, timeout - (rospy.get_time() - started)))
+            if answer[0] is None:
+                raise rospy.ROSException('no answer within %.0f s' % timeout)
+            success, message = bool(answer[0].success), answer[0].message
+        except (rospy.ROSException, rospy.ServiceException) as exc:
+            success, message = False, '%s: %s' % (service, exc)
+        (rospy.loginfo if success else rospy.logerr)('pegasus_mission: map: %s', message)
+        return {'success': success, 'message': message, 'seconds': rospy.get_time() - started}
+
     def images(self):
         if not self.image_dir or not os.path.isdir(self.image_dir):
             return []
@@ -360,6 +383,9 @@ def main():
         success, report = runner.run()
     except (rospy.ROSException, rospy.ServiceException) as exc:
         success, report = False, {'result': 'failed', 'reason': str(exc)}
+    if options.map_finish_service and not rospy.is_shutdown():
+        rospy.loginfo('pegasus_mission: waiting for the map (%s)', options.map_finish_service)
+        report['live_map'] = runner.finish_map(options.map_finish_service, float(options.map_finish_timeout))
     recording.close()
     report['images'] = runner.images()
     report['image_dir'] = runner.image_dir

@@ -55,6 +55,7 @@ IMAGE_SUBSCRIBER_NODE = 'pegasus_image_subscriber'
 PLANNER_NODE, CONTROLLER_NODE = 'pegasus_planner', 'pegasus_controller'
 MISSION_NODE, MAP_BUILDER_NODE = 'pegasus_mission', 'pegasus_map_builder'
 ORIGIN_NODE, DISPLAY_NODE = 'pegasus_origin', 'pegasus_display'  # the operator's station
+LIVE_MAP_NODE = 'pegasus_live_map'
 FLEET_ORIGIN = 'fleet'  # the name of the fleet's origin among pegasus_origin's local_xy_origins
 
 # The simulated drones' layout (as sim_uav.launch's): drone i's home 4 m east per index and 2 m north of the
@@ -200,8 +201,17 @@ def _origin(fleet, network):
 
 
 def _display(fleet, network):
-    camera = fleet.survey.camera.calibration if fleet.survey.camera else fleet.drones[0].camera.calibration
+    camera = _survey_camera(fleet)
     return {'agents': fleet.names, 'mesh_distance': fleet.mesh.range, 'camera_file': camera or ''}
+
+
+def _survey_camera(fleet):
+    return fleet.survey.camera.calibration if fleet.survey.camera else fleet.drones[0].camera.calibration
+
+
+def _live_map(fleet, network):
+    camera = _survey_camera(fleet)
+    return dict({'agents': fleet.names}, **({'camera_file': camera} if camera else {}))
 
 
 def _map_builder(fleet, network):
@@ -216,7 +226,8 @@ def _net_sim(fleet, network):
 def _gcs(fleet, network):
     return {PLANNER_NODE: _planner(fleet, network), CONTROLLER_NODE: _controller(fleet, network),
             MISSION_NODE: _mission(fleet, network), MAP_BUILDER_NODE: _map_builder(fleet, network),
-            ORIGIN_NODE: _origin(fleet, network), DISPLAY_NODE: _display(fleet, network)}
+            ORIGIN_NODE: _origin(fleet, network), DISPLAY_NODE: _display(fleet, network),
+            LIVE_MAP_NODE: _live_map(fleet, network)}
 
 
 # role -> the function giving its parameters
@@ -224,7 +235,7 @@ DRONE_ROLES = {'mavros': _mavros, 'gscam': _gscam, 'commander': _commander, 'ima
                'sim_uav': _sim_uav, 'sim_camera': _sim_camera, 'image_subscriber': _image_subscriber,
                'drone': _drone, 'sim_drone': _sim_drone}
 GCS_ROLES = {'planner': _planner, 'controller': _controller, 'mission': _mission, 'map_builder': _map_builder,
-             'origin': _origin, 'display': _display, 'net_sim': _net_sim, 'gcs': _gcs}
+             'origin': _origin, 'display': _display, 'live_map': _live_map, 'net_sim': _net_sim, 'gcs': _gcs}
 ROLES = sorted(list(DRONE_ROLES) + list(GCS_ROLES))
 # the roles whose nodes run the signed framing (directly or in a bundle)
 SIGNED_ROLES = {'commander', 'image_publisher', 'image_subscriber', 'controller', 'drone', 'sim_drone', 'gcs'}
