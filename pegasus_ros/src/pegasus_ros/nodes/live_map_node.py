@@ -47,7 +47,8 @@ at the first image, once the map origin is known, with the viewpoints and the re
     registered, yellow imaged, red uncovered).
 :ROS Services:
     ``~finish`` (std_srvs/Trigger): finish the final map (waits for it); ``message`` says where it is and how
-    many images are registered, or why there is none; calling it again answers the same.
+    many images are registered, or why there is none; calling it again answers the same. Before the first image
+    it answers ``success: false`` and the node goes on waiting for images.
 """
 import collections
 import dataclasses
@@ -304,6 +305,7 @@ class LiveMapNode(object):
                 return
             self.seen_paths.add(path)
             self.in_flight += 1
+            self.last_image_time = time.time()
         try:
             saved = os.path.getmtime(path)
         except OSError:
@@ -381,7 +383,6 @@ class LiveMapNode(object):
             return
         added = time.time()
         with self.lock:
-            self.last_image_time = added
             if outcome.accepted:
                 self.counts['accepted'] += 1
                 self.pending.append((saved, added))
@@ -524,19 +525,18 @@ class LiveMapNode(object):
 
     def finish(self):
         """Finish the final map once (the queued images first); (success, message), the same to every caller."""
+        engine = self.engine or (self.engine_ready() if not self.records.empty() else None)
+        if engine is None:  # nothing to finish: say so, and keep waiting for images
+            with self.lock:
+                reason = self.message if self.state == 'failed' else 'no image received yet'
+            self.rospy.logwarn('pegasus_live_map: ~finish refused: no map to finish: %s', reason)
+            return False, 'no map to finish: %s' % reason
         with self.lock:
             first = not self.finish_started
             self.finish_started = True
-            engine = self.engine
         if not first:
             self.finished.wait()
             return self.finish_answer
-        if engine is None and not self.records.empty():
-            engine = self.engine_ready()
-        if engine is None:
-            answer = (False, 'no map to finish: %s' % ('no image accepted yet' if self.state != 'failed'
-                                                        else self.message))
-            return self.finished_with(answer)
         with self.lock:
             self.state, self.message = 'finishing', 'finishing the final map'
         self.publish_status()
