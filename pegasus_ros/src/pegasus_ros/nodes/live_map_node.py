@@ -46,7 +46,8 @@ at the first image, once the map origin is known, with the viewpoints and the re
     rgb), ``pegasus/live_map/coverage`` (visualization_msgs/MarkerArray, latched: the viewpoints, green
     registered, yellow imaged, red uncovered).
 :ROS Services:
-    ``~finish`` (std_srvs/Trigger): finish the final map (waits for it); ``message`` says where it is and how
+    ``~finish`` (std_srvs/Trigger): finish the final map (waits for it; the last status is written beside it as
+    ``live_map_status.json``); ``message`` says where it is and how
     many images are registered, or why there is none; calling it again answers the same. Before the first image
     it answers ``success: false`` and the node goes on waiting for images.
 """
@@ -65,6 +66,7 @@ COVERAGE_COLOURS = {'registered': (0.1, 0.85, 0.2), 'imaged': (1.0, 0.85, 0.0), 
 STATES = ('waiting', 'running', 'finishing', 'finished', 'failed')
 LOG_PERIOD = 10.0
 MAX_SAMPLES = 2000
+STATUS_FILE = 'live_map_status.json'  #: the last status, written into ``out_dir`` by the finish
 
 
 def default_camera_file():
@@ -577,6 +579,12 @@ class LiveMapNode(object):
         self.finish_answer = answer
         self.finished.set()
         self.publish_status()
+        from pegasus_uav_ros.atomic_file import atomic_write
+        try:  # the node's figures beside the map, for the mission's record and the benchmark
+            atomic_write(os.path.join(self.options.out_dir, STATUS_FILE),
+                         json.dumps(self.status(), indent=1, sort_keys=True, default=str) + '\n')
+        except (OSError, TypeError, ValueError) as exc:
+            self.rospy.logwarn('pegasus_live_map: %s not written: %s', STATUS_FILE, exc)
         return answer
 
     def shutdown(self):
