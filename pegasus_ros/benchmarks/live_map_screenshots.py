@@ -8,7 +8,8 @@ camera), one image every ``--period`` seconds, interleaved as the drones fly sid
 viewpoint far from every image shows the coverage's red. Starts its own roscore on a free port, the live map and
 the station's display (region, viewpoints), Xvfb and rviz; writes ``live-map-1.png`` .. ``-3.png`` into ``--out``.
 
-  unshare -n bash -c 'ip link set lo up && nice ./pegasus env python3 pegasus_ros/benchmarks/live_map_screenshots.py --out doc/images'
+  unshare -n bash -c 'ip link set lo up && nice ./pegasus env python3 \
+      pegasus_ros/benchmarks/live_map_screenshots.py --out doc/images'
 """
 import argparse
 import json

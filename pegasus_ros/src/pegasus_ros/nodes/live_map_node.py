@@ -6,9 +6,10 @@ As a command (no roscore), with ``--watch`` among the arguments::
 
 (:mod:`pegasus_ros.live_map.cli`). Otherwise the node: every image a drone's image client saves (its
 ``image_transfer`` record) goes, through a bounded queue and one thread, into the live map engine
-(:class:`pegasus_ros.live_map.engine.LiveMap`: the live mosaic at once, the refined map by structure from motion in
-one background thread, niced); the mosaic and the refined orthophoto are drawn on the ground in ``pegasus_map``
-(PointCloud2, :mod:`pegasus_ros.station.orthophoto`), the planned viewpoints coloured by coverage. When the mission
+(:class:`pegasus_ros.live_map.engine.LiveMap`: the live mosaic at once; its re-adjustment and the refined map by
+structure from motion in one background thread, niced); the mosaic and the refined orthophoto are drawn on the
+ground in ``pegasus_map`` (PointCloud2, :mod:`pegasus_ros.station.orthophoto`), the planned viewpoints coloured by
+coverage. When the mission
 ends (the controller's mission state: ``COMPLETE``, or ``IDLE`` with the report of the mission it saw running), or
 when ``~finish`` is called, it finishes the final map from the state already built (the outputs of
 pegasus_map_builder into ``~out_dir``). One map per node: images after the finish are refused. The engine is made
@@ -26,12 +27,15 @@ at the first image, once the map origin is known, with the viewpoints and the re
     ``pegasus/region``), ``~mission_state_topic`` (str, ``pegasus/mission/state``),
     ``~finish_on_mission_end`` (bool, true).
     ``~frame_id`` (str, ``pegasus_map``); ``~queue_size`` (int, 512 records waiting for the engine; a record
-    that finds it full is refused and counted); ``~refine`` (bool, true: the background structure from motion);
-    ``~refine_nice`` (int, 10: the refine thread's niceness, so the flight's nodes come first);
+    that finds it full is refused and counted); ``~refine_nice`` (int, 10: the refine thread's niceness, so the
+    flight's nodes come first);
     ``~refine_idle`` (float, 0.5 s: the refine thread's pause when there is nothing to do);
     ``~display_period`` (float, 1 s: how often the map files and the coverage are looked at);
     ``~display_resolution`` (float, 0.5 m per point), ``~display_max_points`` (int, 120000);
     ``~marker_scale`` (float, 1.5 m: the coverage spheres); ``~status_period`` (float, 2 s).
+    The engine's settings, every field of :class:`pegasus_ros.live_map.config.LiveMapConfig` under its own name
+    (``~mosaic_gsd_m``, ``~mosaic_period_s``, ``~max_images``, ``~refine``, ``~threads`` ...), default the
+    engine's.
 :ROS Subscribers:
     the record topics (std_msgs/String, JSON records of pegasus_image_subscriber: ``success``, ``path``), the
     origin (geometry_msgs/PoseStamped: position.y latitude, .x longitude, .z altitude), the plan
@@ -60,6 +64,7 @@ import sys
 import threading
 import time
 
+from pegasus_ros.live_map.config import LiveMapConfig
 from pegasus_uav_ros.params import ParameterSet
 
 COVERAGE_COLOURS = {'registered': (0.1, 0.85, 0.2), 'imaged': (1.0, 0.85, 0.0), 'uncovered': (0.95, 0.1, 0.1)}
@@ -92,7 +97,6 @@ class LiveMapNodeOptions:
     finish_on_mission_end: bool = True
     frame_id: str = 'pegasus_map'
     queue_size: int = 512
-    refine: bool = True
     refine_nice: int = 10
     refine_idle: float = 0.5
     display_period: float = 1.0
@@ -102,7 +106,8 @@ class LiveMapNodeOptions:
     status_period: float = 2.0
 
 
-PARAMETERS = (ParameterSet(LiveMapNodeOptions),)
+#: the node's own parameters, and the engine's (:class:`LiveMapConfig`: ``~mosaic_gsd_m``, ``~refine`` ...)
+PARAMETERS = (ParameterSet(LiveMapNodeOptions), ParameterSet(LiveMapConfig))
 
 
 def summary_of(samples):
@@ -210,9 +215,8 @@ class LiveMapNode(object):
         self.subscribe_inputs()
         rospy.Service('~finish', Trigger, self.handle_finish)
         self.threads = [threading.Thread(target=self.add_loop, name='live_map_add', daemon=True),
-                        threading.Thread(target=self.display_loop, name='live_map_display', daemon=True)]
-        if options.refine:
-            self.threads.append(threading.Thread(target=self.refine_loop, name='live_map_refine', daemon=True))
+                        threading.Thread(target=self.display_loop, name='live_map_display', daemon=True),
+                        threading.Thread(target=self.refine_loop, name='live_map_refine', daemon=True)]
         for thread in self.threads:
             thread.start()
         self.status_timer = rospy.Timer(rospy.Duration(max(0.2, options.status_period)), self.publish_status)
@@ -389,7 +393,8 @@ class LiveMapNode(object):
                 self.counts['accepted'] += 1
                 self.pending.append((saved, added))
             else:
-                self.refuse(outcome.reason or 'skipped', path)
+                # counted by the engine's reason (``no_geotag: uav0-3.jpeg has ...``), logged whole
+                self.refuse((outcome.reason or 'skipped').split(':')[0], '%s (%s)' % (path, outcome.reason))
 
     def refine_loop(self):
         try:
@@ -430,6 +435,9 @@ class LiveMapNode(object):
     def draw(self):
         if self.engine is None:
             return
+        write_pending = getattr(self.engine, 'write_mosaic', None)
+        if write_pending is not None and not self.finish_started:
+            write_pending(force=False)  # a mosaic held back by its period, not left to the niced thread
         with self.draw_lock:
             self.draw_files()
             self.draw_coverage()
@@ -596,7 +604,7 @@ def node_main():
     import rospy
     rospy.init_node('pegasus_live_map')
     try:
-        options = PARAMETERS[0].read(rospy)
+        options, config = PARAMETERS[0].read(rospy), PARAMETERS[1].read(rospy)
         options.out_dir = os.path.abspath(options.out_dir or os.path.join(
             os.environ.get('ROS_HOME', os.path.expanduser('~/.ros')), 'pegasus_live_map'))
         options.camera_file = options.camera_file or default_camera_file()
@@ -614,7 +622,8 @@ def node_main():
     os.makedirs(options.out_dir, exist_ok=True)
 
     def engine_factory(origin, viewpoints, region):
-        return LiveMap(options.out_dir, options.camera_file, origin=origin, viewpoints=viewpoints, region=region)
+        return LiveMap(options.out_dir, options.camera_file, config=config, origin=origin, viewpoints=viewpoints,
+                       region=region)
     node = LiveMapNode(options, engine_factory)
     rospy.on_shutdown(node.shutdown)
     rospy.loginfo('pegasus_live_map: camera %s, output %s', options.camera_file, options.out_dir)
