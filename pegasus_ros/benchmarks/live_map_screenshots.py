@@ -4,8 +4,9 @@ survey's images reach pegasus_live_map as the image clients' records, three scre
 images, after two thirds, and the final map once ``~finish`` has answered.
 
 The survey: three drones over the sample region (50 x 50 m, 6 x 5 viewpoints, the survey simulator's scene and
-camera), one image every ``--period`` seconds, interleaved as the drones fly side by side; one more planned
-viewpoint far from every image shows the coverage's red. Starts its own roscore on a free port, the live map and
+camera), one image every ``--period`` seconds, interleaved as the drones fly side by side; the transfer of one
+image fails (a viewpoint without an image of its own: its ground is covered by its neighbours, yellow, not
+registered). The viewpoints not flown yet are red. Starts its own roscore on a free port, the live map and
 the station's display (region, viewpoints), Xvfb and rviz; writes ``live-map-1.png`` .. ``-3.png`` into ``--out``.
 
   unshare -n bash -c 'ip link set lo up && nice ./pegasus env python3 \
@@ -30,8 +31,8 @@ RVIZ_CONFIG = os.path.join(ROOT, 'pegasus_ros', 'rviz', 'pegasus.rviz')
 THESIS_ORIGIN = (14.081104, 100.612743, 7.0)
 REGION = [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)]
 SURVEY = dict(drones=3, columns=6, rows=5, width=44.0, length=44.0, centre=(25.0, 25.0), seed=3)
-EXTRA_VIEWPOINT = (46.0, 56.0)  # planned, never imaged: red
-VIEW = {'X': 25.0, 'Y': 22.0, 'Scale': 7.5}
+LOST = 'uav1-4.jpeg'  # its transfer fails: the viewpoint has no image of its own
+VIEW = {'X': 25.0, 'Y': 25.0, 'Scale': 7.0}
 
 
 def free_port():
@@ -155,7 +156,7 @@ def run(args, work, env, processes):
     origin.pose.orientation.w = 1.0
     origin_pub.publish(origin)
     viewpoints = lawnmower_grid(SURVEY['width'], SURVEY['length'], SURVEY['columns'], SURVEY['rows'],
-                                SURVEY['centre']) + [EXTRA_VIEWPOINT]
+                                SURVEY['centre'])
     marker = Marker(ns='viewpoints', type=Marker.POINTS, points=[Point(x=x, y=y) for x, y in viewpoints])
     marker.header.frame_id = 'pegasus_map'
     plan_pub.publish(MarkerArray(markers=[marker]))
@@ -189,13 +190,14 @@ def run(args, work, env, processes):
 
     for index, name in enumerate(order):
         records[name.split('-')[0]].publish(String(data=json.dumps(
-            {'success': True, 'path': os.path.join(images, name), 'agent': name.split('-')[0]})))
+            {'success': name != LOST, 'path': os.path.join(images, name), 'agent': name.split('-')[0]})))
         time.sleep(args.period)
         if index + 1 in shots:
             count = index + 1
             deadline = time.time() + 60
             before = accepted()[1]
-            while not (accepted()[0] >= count and accepted()[1] > before) and time.time() < deadline:
+            while not (accepted()[0] >= count - (LOST in order[:count]) and accepted()[1] > before) \
+                    and time.time() < deadline:
                 time.sleep(0.2)
             screenshot(shots.index(count) + 1)
     answer = rospy.ServiceProxy('/pegasus_live_map/finish', Trigger)()
