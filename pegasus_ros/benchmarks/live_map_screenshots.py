@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The README's pictures of the live map growing: rviz (pegasus.rviz, headless under Xvfb) while a simulated
-survey's images reach pegasus_live_map as the image clients' records, three screenshots: after a third of the
-images, after two thirds, and the final map once ``~finish`` has answered.
+survey's images reach pegasus_live_map as the image clients' records, three screenshots: after a sixth of the
+images, after half of them, and the final map once ``~finish`` has answered.
 
 The survey: three drones over the sample region (50 x 50 m, 6 x 5 viewpoints, the survey simulator's scene and
 camera), one image every ``--period`` seconds, interleaved as the drones fly side by side; the transfer of one
@@ -171,7 +171,7 @@ def run(args, work, env, processes):
         by_drone.setdefault(entry['ns'], []).append(entry['name'])
     order = [names[i] for i in range(max(len(n) for n in by_drone.values())) for names in by_drone.values()
              if i < len(names)]
-    shots = [len(order) // 3, 2 * len(order) // 3]
+    shots = [len(order) // 6, len(order) // 2]
     os.makedirs(args.out, exist_ok=True)
 
     def accepted():

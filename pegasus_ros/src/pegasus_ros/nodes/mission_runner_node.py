@@ -29,7 +29,7 @@ the heartbeat replies, battery, progress, status changes and link SNR; the missi
     then is aborted through ``abort_mission`` and counts as failed.
     ``~map_finish_service`` (str, ''): a std_srvs/Trigger service to call when the mission has ended and to wait
     for before the report is written (``/pegasus_live_map/finish``: the live map's final map, so that the launch
-    ends after it); its answer goes into the report as ``live_map``; ``~map_finish_timeout`` (float, 120 s).
+    ends after it); its answer goes into the report as ``live_map``; ``~map_finish_timeout`` (float, 300 s).
     ``~record_period`` (float, 10 s): how often plan.json and tracks.json are rewritten; ``~track_interval``
     (1 s), ``~snr_interval`` (1 s): samples closer than this are averaged; ``~max_points`` (int, 3600) per
     series; ``~snr_topic_prefix`` (``pegasus/network/snr``).
@@ -92,7 +92,7 @@ class MissionRunnerOptions:
     start_service: str = 'start_mission'
     mission_timeout: float = 900.0
     map_finish_service: str = ''
-    map_finish_timeout: float = 120.0
+    map_finish_timeout: float = 300.0
     record_period: float = 10.0
     track_interval: float = 1.0
     snr_interval: float = 1.0
