@@ -32,7 +32,7 @@ at the first image, once the map origin is known, with the viewpoints and the re
     ``~refine_idle`` (float, 0.5 s: the refine thread's pause when there is nothing to do);
     ``~display_period`` (float, 1 s: how often the map files and the coverage are looked at);
     ``~display_resolution`` (float, 0.25 m per point), ``~display_max_points`` (int, 250000);
-    ``~marker_scale`` (float, 1.5 m: the coverage spheres); ``~status_period`` (float, 2 s).
+    ``~marker_scale`` (float, 2 m: the coverage spheres); ``~status_period`` (float, 2 s).
     The engine's settings, every field of :class:`pegasus_ros.live_map.config.LiveMapConfig` under its own name
     (``~mosaic_gsd_m``, ``~mosaic_period_s``, ``~max_images``, ``~refine``, ``~threads`` ...), default the
     engine's.
@@ -102,7 +102,7 @@ class LiveMapNodeOptions:
     display_period: float = 1.0
     display_resolution: float = 0.25
     display_max_points: int = 250000
-    marker_scale: float = 1.5
+    marker_scale: float = 2.0
     status_period: float = 2.0
 
 
