@@ -71,6 +71,7 @@ COVERAGE_COLOURS = {'registered': (0.1, 0.85, 0.2), 'imaged': (1.0, 0.85, 0.0), 
 STATES = ('waiting', 'running', 'finishing', 'finished', 'failed')
 LOG_PERIOD = 10.0
 MAX_SAMPLES = 2000
+MAX_PATHS = 20000  #: images remembered (a latched record heard again counts once); beyond, records are refused
 STATUS_FILE = 'live_map_status.json'  #: the last status, written into ``out_dir`` by the finish
 
 
@@ -308,6 +309,9 @@ class LiveMapNode(object):
                 return  # a latched record heard again
             if self.finish_started:
                 self.refuse('after the finish', path)
+                return
+            if len(self.seen_paths) >= MAX_PATHS:
+                self.refuse('too many records', path)
                 return
             self.seen_paths.add(path)
             self.in_flight += 1
