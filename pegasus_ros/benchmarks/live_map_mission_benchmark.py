@@ -132,10 +132,9 @@ class Monitor(object):
             try:
                 import xmlrpc.client
 
-                import rosnode
-                uri = rosnode.get_api_uri(self.rospy.get_master(), '/pegasus_live_map')
-                if uri:
-                    self.live_map_pid = xmlrpc.client.ServerProxy(uri).getPid('/benchmark')[2]
+                import rosgraph
+                uri = rosgraph.Master('/live_map_benchmark').lookupNode('/pegasus_live_map')
+                self.live_map_pid = int(xmlrpc.client.ServerProxy(uri).getPid('/live_map_benchmark')[2])
             except Exception:  # not up yet
                 return
         hwm, cpu = proc_figures(self.live_map_pid)

@@ -30,7 +30,8 @@ at the first image, once the map origin is known, with the viewpoints and the re
     that finds it full is refused and counted); ``~refine_nice`` (int, 10: the refine thread's niceness, so the
     flight's nodes come first);
     ``~refine_idle`` (float, 0.5 s: the refine thread's pause when there is nothing to do);
-    ``~display_period`` (float, 1 s: how often the map files and the coverage are looked at);
+    ``~display_period`` (float, 1 s: how often the map files and the coverage are looked at, and at once after
+    each image);
     ``~display_resolution`` (float, 0.25 m per point), ``~display_max_points`` (int, 250000);
     ``~marker_scale`` (float, 2 m: the coverage spheres); ``~status_period`` (float, 2 s).
     The engine's settings, every field of :class:`pegasus_ros.live_map.config.LiveMapConfig` under its own name
@@ -200,6 +201,7 @@ class LiveMapNode(object):
         self.all_added = threading.Condition(self.lock)
         self.draw_lock = threading.Lock()
         self.stop = threading.Event()
+        self.wake = threading.Event()  # an image went in: look at the map files now
         self.running_mission = None
         self.files = {'mosaic': MapFile(os.path.join(options.out_dir, 'mosaic.tif')),
                       'orthophoto': MapFile(os.path.join(options.out_dir, 'orthophoto.tif'))}
@@ -396,6 +398,7 @@ class LiveMapNode(object):
             if outcome.accepted:
                 self.counts['accepted'] += 1
                 self.pending.append((saved, added))
+                self.wake.set()
             else:
                 # counted by the engine's reason (``no_geotag: uav0-3.jpeg has ...``), logged whole
                 self.refuse((outcome.reason or 'skipped').split(':')[0], '%s (%s)' % (path, outcome.reason))
@@ -421,7 +424,9 @@ class LiveMapNode(object):
 
     # -- output ---------------------------------------------------------------------------------------------
     def display_loop(self):
-        while not self.stop.wait(self.options.display_period):
+        while not self.stop.is_set():
+            self.wake.wait(self.options.display_period)
+            self.wake.clear()
             try:
                 self.draw()
             except Exception as exc:  # a drawing bug must not stop the map
@@ -469,8 +474,9 @@ class LiveMapNode(object):
         self.cloud_pubs[name].publish(cloud_message(cloud, self.options.frame_id, self.rospy.Time.now()))
         shown = time.time()
         with self.lock:
-            map_file.updates.append(shown)
-            del map_file.updates[:-MAX_SAMPLES]
+            if self.state == 'running':  # the refresh during the flight (not the final map's)
+                map_file.updates.append(shown)
+                del map_file.updates[:-MAX_SAMPLES]
             if name == 'mosaic':
                 while self.pending and self.pending[0][1] <= mtime + 0.01:
                     saved, _ = self.pending.popleft()
