@@ -45,7 +45,8 @@ at the first image, once the map origin is known, with the viewpoints and the re
 :ROS Publishers:
     ``~status`` (std_msgs/String, latched): JSON ``state`` (waiting, running, finishing, finished, failed),
     ``message``, ``engine`` (the engine's status), ``records`` (received, queued, refused by reason),
-    ``mosaic_latency_s`` and ``refined_interval_s`` (count, median, p95, max), ``final`` (the final map's
+    ``mosaic_latency_s`` (image file saved to the mosaic holding it published) and ``refined_interval_s`` (between
+    two refined orthophotos drawn during the flight): count, median, p95, max, ``final`` (the final map's
     summary and ``seconds_after_last_image``).
     ``pegasus/live_map/mosaic`` and ``pegasus/live_map/orthophoto`` (sensor_msgs/PointCloud2, latched: x, y, z,
     rgb), ``pegasus/live_map/coverage`` (visualization_msgs/MarkerArray, latched: the viewpoints, green
