@@ -89,7 +89,7 @@ def rviz_config(path):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', default=os.path.join(ROOT, 'doc', 'images'))
-    parser.add_argument('--period', type=float, default=0.6, help='s between two images')
+    parser.add_argument('--period', type=float, default=2.0, help='s between two images (a mission: about 2)')
     parser.add_argument('--keep', help='keep the work folder (images, map, logs) here')
     args = parser.parse_args()
     work = tempfile.mkdtemp(prefix='live_map_screens_')

@@ -25,13 +25,14 @@ at the first image, once the map origin is known, with the viewpoints and the re
     ``~origin_topic`` (str, ``/local_xy_origin``; '' takes the origin from the first image's geotag),
     ``~plan_topic`` (str, ``pegasus/grid_markers``: the planner's viewpoints), ``~region_topic`` (str,
     ``pegasus/region``), ``~mission_state_topic`` (str, ``pegasus/mission/state``),
-    ``~finish_on_mission_end`` (bool, true).
+    ``~finish_on_mission_end`` (bool, true); ``~finish_wait`` (float, 20 s: at the finish, how long to wait for
+    the records of images the mission state counts but the node has not heard of yet).
     ``~frame_id`` (str, ``pegasus_map``); ``~queue_size`` (int, 512 records waiting for the engine; a record
     that finds it full is refused and counted); ``~refine_nice`` (int, 10: the refine thread's niceness, so the
     flight's nodes come first);
     ``~refine_idle`` (float, 0.5 s: the refine thread's pause when there is nothing to do);
-    ``~display_period`` (float, 1 s: how often the map files and the coverage are looked at, and at once after
-    each image);
+    ``~display_period`` (float, 0.25 s: how often the map files are looked at, and at once after each image; the
+    coverage at most every second);
     ``~display_resolution`` (float, 0.25 m per point), ``~display_max_points`` (int, 250000);
     ``~marker_scale`` (float, 2 m: the coverage spheres); ``~status_period`` (float, 2 s).
     The engine's settings, every field of :class:`pegasus_ros.live_map.config.LiveMapConfig` under its own name
@@ -98,11 +99,12 @@ class LiveMapNodeOptions:
     region_topic: str = 'pegasus/region'
     mission_state_topic: str = 'pegasus/mission/state'
     finish_on_mission_end: bool = True
+    finish_wait: float = 20.0
     frame_id: str = 'pegasus_map'
     queue_size: int = 512
     refine_nice: int = 10
     refine_idle: float = 0.5
-    display_period: float = 1.0
+    display_period: float = 0.25
     display_resolution: float = 0.25
     display_max_points: int = 250000
     marker_scale: float = 2.0
@@ -198,6 +200,9 @@ class LiveMapNode(object):
         self.final, self.finish_answer = None, None
         self.finished = threading.Event()
         self.finish_started = False
+        self.closed = False           # the engine's finish has begun: records are refused from now on
+        self.expected_images = 0      # the images the mission state counts (its drones' ``images``)
+        self.coverage_checked = (0.0, None)
         self.in_flight = 0  # records queued or being added
         self.all_added = threading.Condition(self.lock)
         self.draw_lock = threading.Lock()
@@ -289,9 +294,14 @@ class LiveMapNode(object):
             self.rospy.logwarn_throttle(LOG_PERIOD, 'pegasus_live_map: mission state ignored (%s): %.80s'
                                         % (exc, msg.data))
             return
+        taken = 0
         for entry in state.get('agents') or []:
             if isinstance(entry, dict) and isinstance(entry.get('name'), str):
                 self.follow(entry['name'])
+            if isinstance(entry, dict) and isinstance(entry.get('images'), int):
+                taken += entry['images']
+        with self.lock:
+            self.expected_images = max(self.expected_images, taken)
         ended, self.running_mission = mission_ended(state, self.running_mission)
         if ended and self.options.finish_on_mission_end:
             with self.lock:
@@ -310,7 +320,7 @@ class LiveMapNode(object):
                 return
             if path in self.seen_paths:
                 return  # a latched record heard again
-            if self.finish_started:
+            if self.closed:
                 self.refuse('after the finish', path)
                 return
             if len(self.seen_paths) >= MAX_PATHS:
@@ -318,6 +328,7 @@ class LiveMapNode(object):
                 return
             self.seen_paths.add(path)
             self.in_flight += 1
+            self.all_added.notify_all()
             self.last_image_time = time.time()
         try:
             saved = os.path.getmtime(path)
@@ -485,6 +496,11 @@ class LiveMapNode(object):
 
     def draw_coverage(self):
         from visualization_msgs.msg import Marker, MarkerArray
+        checked, seen = self.coverage_checked
+        changed = (self.counts['accepted'], len(self.files['orthophoto'].updates), self.state)
+        if changed == seen or time.time() - checked < 1.0:
+            return
+        self.coverage_checked = (time.time(), changed)
         coverage = self.engine.coverage()
         key = json.dumps(coverage, sort_keys=True)
         if key == self.coverage_seen:
@@ -561,9 +577,19 @@ class LiveMapNode(object):
         with self.lock:
             self.state, self.message = 'finishing', 'finishing the final map'
         self.publish_status()
-        with self.lock:  # the images received before the finish go in first
+        deadline = time.time() + max(0.0, float(self.options.finish_wait))
+        with self.lock:  # the images the mission took go in first: their records may still be on the way
+            while len(self.seen_paths) < self.expected_images and time.time() < deadline and not self.stop.is_set():
+                self.all_added.wait(0.2)
+            missing = self.expected_images - len(self.seen_paths)
             while self.in_flight > 0 and not self.stop.is_set():
                 self.all_added.wait(1.0)
+            self.closed = True
+            while self.in_flight > 0 and not self.stop.is_set():
+                self.all_added.wait(1.0)
+        if missing > 0:
+            self.rospy.logwarn('pegasus_live_map: %d image(s) the mission counts never reached the live map (%.0f s '
+                               'waited)', missing, self.options.finish_wait)
         started = time.time()
         try:
             report = engine.finish()
@@ -588,6 +614,7 @@ class LiveMapNode(object):
         with self.draw_lock:
             for map_file in self.files.values():
                 map_file.seen = None  # draw the final orthophoto
+            self.coverage_checked = (0.0, None)
         try:
             self.draw()
         except Exception as exc:  # the map is on disk; the drawing is a bonus
