@@ -5,8 +5,9 @@ time, and for each:
 
 - mission time (the controller's first state after IDLE to its report) and result, images;
 - live map (on): mosaic latency (image file saved -> the mosaic holding it published for rviz, the node's own
-  figure; median / p95 / max), refined map refresh interval (orthophoto.tif redrawn, median / max), the share of
-  the images received more than 30 s earlier that the refined map holds (lowest over the flight), the final map's
+  figure; median / p95 / max), refined map refresh interval (orthophoto.tif redrawn during the flight, median /
+  max), the share of the images received more than 30 s earlier that the refined map holds (lowest over the
+  refreshes during the flight, from the engine's per-image timeline in map_report.json), the final map's
   time after the last image arrived and the finish's own duration, images registered, the node's peak memory
   (VmHWM) and CPU (percent of one core over the mission);
 - off: the offline build after the flight (pegasus_map_builder, as ./pegasus mission runs it), its duration and
@@ -56,6 +57,20 @@ def percentile(values, q):
     return ordered[min(len(ordered) - 1, max(0, int(math.ceil(q / 100.0 * len(ordered))) - 1))]
 
 
+def refined_share(map_report, refresh_times, until):
+    """The lowest share, over the refined map's refreshes before ``until``, of the images received more than
+    OLD_AFTER_S earlier that the refreshed map holds (the engine's per-image timeline), or None."""
+    timeline = map_report.get('timeline') or []
+    shares = []
+    for t in refresh_times:
+        if until is not None and t >= until:
+            continue
+        old = [i for i in timeline if i.get('received') is not None and i['received'] < t - OLD_AFTER_S]
+        if old:
+            shares.append(sum(1 for i in old if i.get('refined') is not None and i['refined'] <= t) / float(len(old)))
+    return min(shares) if shares else None
+
+
 def proc_figures(pid):
     """(peak RSS MiB, CPU seconds) of a process, or (None, None) once it is gone."""
     try:
@@ -82,7 +97,6 @@ class Monitor(object):
         self.setpoints = collections.defaultdict(list)
         self.arrivals = []            # wall times of the images saved (records)
         self.status = None
-        self.coverage_samples = []    # (time, registered, images older than OLD_AFTER_S)
         self.in_run = False
         self.live_map_pid = None
         self.peak_mib, self.cpu_s = None, None
@@ -118,13 +132,8 @@ class Monitor(object):
 
     def on_status(self, msg):
         status = json.loads(msg.data)
-        now = time.time()
         with self.lock:
             self.status = status
-            old = sum(1 for t in self.arrivals if t < now - OLD_AFTER_S)
-            registered = (status.get('engine') or {}).get('images_registered')
-            if status.get('state') == 'running' and old:
-                self.coverage_samples.append((now, registered or 0, old))
 
     def poll_process(self):
         """The live map's pid (from the master) and its peak memory and CPU so far."""
@@ -188,7 +197,6 @@ def run_one(args):
         states = list(monitor.states)
         arrivals = sorted(monitor.arrivals)
         status = monitor.status or {}
-        samples = list(monitor.coverage_samples)
     first = next((t for t, s in states if s not in (None, 'IDLE')), None)
     last_idle = [t for t, s in states if s == 'IDLE' and first is not None and t > first]
     report_path = os.path.join(out, 'mission_report.json')
@@ -206,10 +214,12 @@ def run_one(args):
         saved_path = os.path.join(out, 'map', 'live_map_status.json')
         saved = json.load(open(saved_path)) if os.path.exists(saved_path) else status
         final = saved.get('final') or {}
-        ratios = [registered / float(old) for _, registered, old in samples]
+        map_report_path = os.path.join(out, 'map', 'map_report.json')
+        map_report = json.load(open(map_report_path)) if os.path.exists(map_report_path) else {}
+        refreshes = ((saved.get('engine') or {}).get('refined') or {}).get('refresh_times') or []
         result.update(mosaic_latency_s=saved.get('mosaic_latency_s'),
                       refined_interval_s=saved.get('refined_interval_s'), refined_updates=saved.get('refined_updates'),
-                      refined_share_min=min(ratios) if ratios else None,
+                      refined_share_min=refined_share(map_report, refreshes, last_idle[0] if last_idle else None),
                       final_after_last_image_s=final.get('seconds_after_last_image'),
                       finish_s=final.get('seconds'), registered=final.get('images_registered'),
                       images_total=final.get('images_total'), refused=(saved.get('records') or {}).get('refused'),
