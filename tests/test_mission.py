@@ -3,8 +3,9 @@ drone.launch and gcs.launch), on a case small enough for the test command: two d
 through the ns-3 mesh emulator when ns-3 is installed (the set-up installs it), then the map. Checked as a user
 would: the mission completes; every planned viewpoint has exactly one image; each image's EXIF position (read with
 exifread) is within 2 m of its viewpoint and its altitude within 3 m of its drone's flight altitude; the map
-builder registers at least 90 % of the images and writes an orthophoto georeferenced in the origin's UTM zone
-over the survey; the mission report is there, and its page (report/index.html) says so."""
+(the live map's final map: pegasus_live_map, on by default, finished before the launch ended, every image in it)
+registers at least 90 % of the images and writes an orthophoto georeferenced in the origin's UTM zone over the
+survey; the mission report is there, and its page (report/index.html) says so."""
 import dataclasses
 import json
 import math
@@ -108,6 +109,11 @@ def test_the_map_registers_the_images_and_its_orthophoto_is_georeferenced_over_t
     assert status == 0, console[-6000:]
     report = json.load(open(os.path.join(output, 'map', 'map_report.json')))
     assert report['images_total'] == len(os.listdir(os.path.join(output, 'images')))
+    # the live map's final map (on by default), finished before the launch ended, with every image
+    live = json.load(open(os.path.join(output, 'mission_report.json'))).get('live_map')
+    assert live and live['success'], live
+    status = json.load(open(os.path.join(output, 'map', 'live_map_status.json')))
+    assert status['state'] == 'finished' and status['records']['accepted'] == report['images_total'], status
     assert report['images_registered'] >= MIN_REGISTERED * report['images_total'], report
     _, frame, viewpoints = planned(output)
     with rasterio.open(os.path.join(output, 'map', 'orthophoto.tif')) as orthophoto:
