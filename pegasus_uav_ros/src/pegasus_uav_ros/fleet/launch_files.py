@@ -9,9 +9,15 @@ keeps the written file's path). Kinds:
 - ``image_clients``: the GCS's image client of every drone, ``NAME/pegasus_image_subscriber`` with its
   parameters from the fleet (the original's names: service ``/NAME/grab_image``, files ``NAME-i.jpeg``); args
   ``save_directory`` and ``output``.
+- ``image_clients_host``: the same clients hosted in one process, ``/pegasus_image_clients``
+  (``pegasus_ros``' ``pegasus_image_clients.py``: per drone ``/NAME/grab_image`` and the client's topics, its
+  parameters one entry of ``~clients``); args ``save_directory`` and ``output``.
 - ``drones``: ``drone.launch`` of every drone (``sim:=true``: the simulated mission on one machine); args
   ``sim``, ``output``, ``generated_dir`` (where each drone.launch writes its parameters; default the written
   file's folder) and ``insecure``.
+- ``sim_host``: every simulated drone hosted in one process, ``pegasus_sim_fleet`` (the parameters of the role
+  ``sim_host``), the drones' names, topics and ports those ``drones`` gives them with ``sim:=true``; args
+  ``output`` and ``insecure`` (the key check is the launch command's, as for the image clients).
 
 The written file is plain roslaunch XML, complete (the parameters are in it), and names its fleet file.
 """
@@ -19,9 +25,13 @@ from xml.sax.saxutils import escape, quoteattr
 
 import yaml
 
-from .launch import IMAGE_SUBSCRIBER_NODE, node_parameters
+from .launch import IMAGE_SUBSCRIBER_NODE, SIM_FLEET_NODE, node_parameters
 
-KINDS = ('image_clients', 'drones')
+KINDS = ('image_clients', 'image_clients_host', 'drones', 'sim_host')
+IMAGE_CLIENTS_NODE = 'pegasus_image_clients'
+WHAT = {'image_clients': 'one image client per drone', 'drones': 'drone.launch of every drone',
+        'image_clients_host': 'the image clients of every drone in one pegasus_image_clients process',
+        'sim_host': 'every simulated drone in one pegasus_sim_fleet process'}
 
 
 def _attributes(**values):
@@ -34,7 +44,7 @@ def _comment(text):
 
 
 def _header(fleet, kind, network, args):
-    what = 'one image client per drone' if kind == 'image_clients' else 'drone.launch of every drone'
+    what = WHAT[kind]
     lines = ['<launch>',
              '  <!-- Written at start by pegasus_fleet.py launch (kind %s, network %s) from the fleet file %s: %s.'
              % (kind, network, _comment(fleet.source or '(generated)'), what),
@@ -64,6 +74,21 @@ def image_clients_launch(fleet, network='direct'):
     return '\n'.join(lines + ['</launch>', ''])
 
 
+def image_clients_host_launch(fleet, network='direct'):
+    """The GCS's image clients of ``fleet`` in one process, as roslaunch XML (text)."""
+    lines = _header(fleet, 'image_clients_host', network, [('save_directory', ''), ('output', 'screen')])
+    clients = [node_parameters(fleet, 'image_subscriber', drone.name, network) for drone in fleet.drones]
+    parameters = yaml.safe_dump({'clients': clients}, default_flow_style=True, width=1 << 16).strip()
+    lines += [
+        '  <node %s output="$(arg output)">' % _attributes(pkg='pegasus_ros', type='pegasus_image_clients.py',
+                                                          name=IMAGE_CLIENTS_NODE),
+        '    <rosparam>%s</rosparam>' % escape(parameters),
+        '    <param name="save_directory" value="$(arg save_directory)"'
+        ' if="$(eval arg(\'save_directory\') != \'\')"/>',
+        '  </node>']
+    return '\n'.join(lines + ['</launch>', ''])
+
+
 def drones_launch(fleet, network='direct'):
     """``drone.launch`` of every drone of ``fleet`` as roslaunch XML (text)."""
     lines = _header(fleet, 'drones', network, [('sim', 'true'), ('output', 'log'), ('generated_dir', '$(dirname)'),
@@ -81,7 +106,21 @@ def drones_launch(fleet, network='direct'):
     return '\n'.join(lines + ['</launch>', ''])
 
 
-WRITERS = {'image_clients': image_clients_launch, 'drones': drones_launch}
+def sim_host_launch(fleet, network='direct'):
+    """Every drone of ``fleet`` simulated in one ``pegasus_sim_fleet`` process, as roslaunch XML (text)."""
+    lines = _header(fleet, 'sim_host', network, [('output', 'log'), ('insecure', 'false')])
+    parameters = yaml.safe_dump(node_parameters(fleet, 'sim_host', None, network), default_flow_style=True,
+                                width=1 << 16).strip()
+    lines += [
+        '  <node %s output="$(arg output)">' % _attributes(pkg='pegasus_uav_ros', type='pegasus_sim_fleet.py',
+                                                          name=SIM_FLEET_NODE),
+        '    <rosparam>%s</rosparam>' % escape(parameters),
+        '  </node>']
+    return '\n'.join(lines + ['</launch>', ''])
+
+
+WRITERS = {'image_clients': image_clients_launch, 'image_clients_host': image_clients_host_launch,
+           'drones': drones_launch, 'sim_host': sim_host_launch}
 
 
 def launch_file(fleet, kind, network='direct'):
