@@ -215,7 +215,8 @@ def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp
                                      'pegasus_image_publisher', 'pegasus_image_subscriber']
     assert set(resolved.nodes) == {'/%s/%s' % (n, node) for n in names for node in per_drone} | {
         '/pegasus_net_sim', '/pegasus_planner', '/pegasus_controller', '/pegasus_network_status_util_node',
-        '/pegasus_mission', '/pegasus_live_map'} | ({'/pegasus_sim_fleet', '/pegasus_image_clients'} if sim_host else set())
+        '/pegasus_mission', '/pegasus_live_map'} | (
+            {'/pegasus_sim_fleet', '/pegasus_image_clients'} if sim_host else set())
     if sim_host:
         clients = {c['agent_name']: c for c in resolved.private('/pegasus_image_clients')['clients']}
     else:
