@@ -20,6 +20,7 @@ catkin_install_python(PROGRAMS
   scripts/pegasus_network_status_util_node.py
   scripts/pegasus_image_rectify.py
   scripts/pegasus_map_builder.py
+  scripts/pegasus_live_map.py
   scripts/pegasus_origin.py
   scripts/pegasus_region.py
   scripts/pegasus_display.py
@@ -61,4 +62,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/station_display.test)
   add_rostest(test/station_region.test)
   add_rostest(test/station_rviz.test)
+  add_rostest(test/live_map_node.test)
 endif()

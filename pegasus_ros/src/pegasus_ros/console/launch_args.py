@@ -180,6 +180,7 @@ RULES = {
     'verbose': boolean,
     'record': boolean,
     'gui': display,
+    'live_map': boolean,
     'insecure': boolean,
     'sim_host': boolean,
     'image_host': boolean,
