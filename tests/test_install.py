@@ -12,11 +12,12 @@ import json
 import math
 import os
 import shutil
-import socket
 import subprocess
 import sys
 
 import pytest
+
+from pegasus_testing.measure import free_port
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = ['pegasus_ros', 'pegasus_uav_ros']
@@ -137,12 +138,6 @@ def test_python_modules_come_from_the_install_space(install, report):
     prefix = install[0]
     for module, path in report['modules'].items():
         assert path.startswith(os.path.join(prefix, 'lib')), '%s: %s' % (module, path)
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
 
 
 def test_an_installed_node_runs_with_an_installed_calibration_file(install):

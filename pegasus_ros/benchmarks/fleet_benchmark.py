@@ -33,7 +33,6 @@ import math
 import os
 import platform
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -46,22 +45,16 @@ import yaml
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
 
+from pegasus_testing.measure import free_port
+from pegasus_testing.measure import percentile as nearest_rank
+
 GRID = 10.0        # m, the simulated fleet's grid (pegasus_fleet.py sim)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 PAGE = os.sysconf('SC_PAGE_SIZE')
 
 
-def free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
 def percentile(values, q):
-    if not values:
-        return float('nan')
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, max(0, int(math.ceil(q / 100.0 * len(ordered))) - 1))]
+    return nearest_rank(values, q, empty=float('nan'))
 
 
 def region_for(count, viewpoints):

@@ -27,34 +27,21 @@ Prints one block per mode and a JSON line of every figure (``--json FILE`` write
 import argparse
 import collections
 import json
-import math
 import os
 import platform
-import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
 
+from pegasus_testing.measure import free_port, percentile
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SIM_CAMERA = os.path.join(ROOT, 'pegasus_uav_ros', 'calibration', 'sim_camera.yaml')
 THESIS_ORIGIN = '14.081104,100.612743,7.0'
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 OLD_AFTER_S = 30.0
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
-def percentile(values, q):
-    if not values:
-        return None
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, max(0, int(math.ceil(q / 100.0 * len(ordered))) - 1))]
 
 
 def refined_share(map_report, refresh_times, until):

@@ -16,7 +16,6 @@ import argparse
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -24,6 +23,8 @@ import threading
 import time
 
 import yaml
+
+from pegasus_testing.measure import free_port
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SIM_CAMERA = os.path.join(ROOT, 'pegasus_uav_ros', 'calibration', 'sim_camera.yaml')
@@ -33,12 +34,6 @@ REGION = [(0.0, 0.0), (50.0, 0.0), (50.0, 50.0), (0.0, 50.0)]
 SURVEY = dict(drones=3, columns=6, rows=5, width=44.0, length=44.0, centre=(25.0, 25.0), seed=3)
 LOST = 'uav1-4.jpeg'  # its transfer fails: the viewpoint has no image of its own
 VIEW = {'X': 25.0, 'Y': 25.0, 'Scale': 7.0}
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
 
 
 class Processes(object):

@@ -22,11 +22,7 @@ import sys
 import threading
 import time
 
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
+from pegasus_testing.measure import free_port
 
 
 def percentile(values, q):

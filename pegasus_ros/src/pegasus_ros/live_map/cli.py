@@ -45,16 +45,6 @@ def parser():
     return p
 
 
-def parse_origin(text):
-    if text is None:
-        return None
-    try:
-        lat, lon, alt = [float(v) for v in text.split(',')]
-    except ValueError:
-        raise images.MapInputError('--origin must be LAT,LON,ALT, got %r' % text)
-    return (lat, lon, alt)
-
-
 def read_points(path, what):
     """[(x, y), ...] from a JSON file: a list of pairs, or an object with that list under ``what``."""
     if path is None:
@@ -133,7 +123,7 @@ def run(args, config=None, log=None, stop=None):
     if not os.path.isdir(args.watch):
         raise images.MapInputError('the watched folder %s does not exist' % args.watch)
     sfm.check_output_folder(args.watch, args.out)
-    live = LiveMap(args.out, args.camera_file, config, origin=parse_origin(args.origin),
+    live = LiveMap(args.out, args.camera_file, config, origin=images.parse_origin(args.origin),
                    viewpoints=read_points(args.viewpoints, 'viewpoints'), region=read_points(args.region, 'region'))
     stop = stop or threading.Event()
     worker_stop = threading.Event()

@@ -63,14 +63,7 @@ def parser():
     return p
 
 
-def parse_origin(text):
-    if text is None:
-        return None
-    try:
-        lat, lon, alt = [float(v) for v in text.split(',')]
-    except ValueError:
-        raise images.MapInputError('--origin must be LAT,LON,ALT, got %r' % text)
-    return (lat, lon, alt)
+parse_origin = images.parse_origin  # the command line's --origin LAT,LON,ALT
 
 
 def run(args, progress=None, log=None):

@@ -25,6 +25,17 @@ class MapInputError(ValueError):
     """Input the map builder cannot use: the message says which file and why."""
 
 
+def parse_origin(text):
+    """(latitude, longitude, altitude) of a command line's ``LAT,LON,ALT``; None for None."""
+    if text is None:
+        return None
+    try:
+        lat, lon, alt = [float(v) for v in text.split(',')]
+    except ValueError:
+        raise MapInputError('--origin must be LAT,LON,ALT, got %r' % text)
+    return (lat, lon, alt)
+
+
 #: One pinhole camera: focal lengths and principal point in pixels (OpenCV's convention, as in calibration files:
 #: the centre of the first pixel is (0, 0)), image size, distortion (OpenCV order, empty for rectified images)
 #: and where it came from.
