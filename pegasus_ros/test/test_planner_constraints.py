@@ -1,4 +1,5 @@
 """Mesh rules, reachability and the plan checker on hand-made states (no roscore)."""
+import dataclasses
 import itertools
 import random
 
@@ -14,6 +15,7 @@ from pegasus_ros.planning import (
     generate_viewpoints,
 )
 from pegasus_ros.planning.fleet import FleetPlanner
+from pegasus_ros.planning.planner import plan_coverage
 
 
 def config(**kw):
@@ -274,3 +276,21 @@ def test_one_drone_plans_the_same_with_and_without_a_stagger():
     square = [(0, 0), (40, 0), (40, 40), (0, 40)]
     base = dict(agents=['uav0'], mesh_distance=40)
     assert plan_coverage(square, config(**base)).paths == plan_coverage(square, config(altitude_step=5, **base)).paths
+
+
+def test_a_fleet_whose_highest_drone_cannot_reach_the_station_keeps_the_one_height_plan_with_a_warning():
+    # 10 drones from 30 m, 2 m apart: the highest at 48 m, beyond the 40 m range of the station even straight
+    # above it, so the stagger margin (every station link from the highest drone) finds no start
+    agents = ['uav%d' % i for i in range(10)]
+    config = PlannerConfig(agents=agents, agents_hover_height=30.0, mesh_distance=40.0)
+    result = plan_coverage([(0, 0), (60, 0), (60, 50), (0, 50)], config)
+    one_height = plan_coverage([(0, 0), (60, 0), (60, 50), (0, 50)],
+                               dataclasses.replace(config, altitude_step=0.0))
+    assert result.paths == one_height.paths
+    assert result.stats['altitude_model'] == 'one height, breaks staggered'
+    broken = [p for p in check_plan(result.paths, config) if ': mesh' in p]
+    assert broken  # said, not hidden: check_plan finds the breaks the warning counts
+    warning = result.stats['warnings'][-1]
+    assert warning.startswith('the plan breaks the mesh rule at %d indices' % len(set(
+        p.split(':')[0] for p in broken)))
+    assert 'lower altitude_step or agents_hover_height, or fly fewer drones' in warning

@@ -129,8 +129,10 @@ def plan_coverage(polygon, config=None):
     With an altitude stagger (``altitude_step`` > 0, several drones) the plan is first made with every drone at
     one height and kept when ``check_plan`` finds its mesh rule holding at the controller's staggered heights
     (the one-height links are a superset of the staggered ones, so its reachable viewpoints are the flown
-    ones); otherwise it is planned again with the stagger margin of :class:`CoverageProblem`. Either way the
-    plan holds at the flown heights; ``stats['altitude_model']`` says which was kept.
+    ones); otherwise it is planned again with the stagger margin of :class:`CoverageProblem`, and that plan
+    holds at the flown heights. When the margin finds no plan at all (its highest drone out of the station's
+    range), the one-height plan is kept with a warning in ``stats['warnings']``; ``stats['altitude_model']``
+    says which was kept.
 
     Raises :class:`PlanningError` for an invalid polygon or configuration, a grid of more than max_cells cells,
     a problem that would need more than max_memory_mb (checked before the large tables are allocated), or no
@@ -146,7 +148,19 @@ def plan_coverage(polygon, config=None):
     if not broken:
         flat.stats['planning_time_s'] = time.monotonic() - started
         return flat
-    result = _plan(polygon, config, started, 'stagger margin')
+    try:
+        result = _plan(polygon, config, started, 'stagger margin')
+    except PlanningError as error:
+        # The margin is conservative (every station link from the highest drone): a fleet whose highest drone is
+        # out of the station's range finds no start with it. Keep the one-height plan and say so before flying.
+        warning = ("the plan breaks the mesh rule at %d indices at the controller's staggered heights (drone i "
+                   "%.1f m x i higher) and the stagger margin finds no plan (%s): lower altitude_step or "
+                   'agents_hover_height, or fly fewer drones' % (len(broken), config.altitude_step, error))
+        flat.stats['altitude_model'] = 'one height, breaks staggered'
+        flat.stats.setdefault('warnings', []).append(warning)
+        flat.notes.append(warning)
+        flat.stats['planning_time_s'] = time.monotonic() - started
+        return flat
     result.notes.append('the plan with every drone at one height breaks the mesh rule at %d indices at the '
                         "controller's staggered heights (altitude_step %.1f m): planned with the stagger margin"
                         % (len(broken), config.altitude_step))
