@@ -211,7 +211,7 @@ class Watcher(object):
             sub.unregister()
 
 
-def run_one(count, viewpoints, host, workdir, timeout, port, image_host):
+def run_one(count, viewpoints, host, workdir, timeout, port, image_host, live_map=True):
     """One mission of ``count`` drones through mission_sim.launch (its own output folder); its row."""
     output_dir = os.path.join(workdir, 'mission-%d' % count)
     os.makedirs(output_dir)
@@ -224,7 +224,8 @@ def run_one(count, viewpoints, host, workdir, timeout, port, image_host):
                                 'count:=%d' % count, 'network:=ns3', 'region_file:=%s' % region_file,
                                 'output_dir:=%s' % output_dir, 'sim_host:=%s' % ('true' if host else 'false'),
                                 'mission_timeout:=%d' % timeout,
-                                'image_host:=%s' % ('true' if image_host else 'false')],
+                                'image_host:=%s' % ('true' if image_host else 'false'),
+                                'live_map:=%s' % ('true' if live_map else 'false')],
                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     watcher = Watcher(count)
     sampler = ProcessSampler(process.pid)
@@ -285,6 +286,8 @@ def main():
     parser.add_argument('--separate-image-clients', dest='image_host', action='store_false', default=True,
                         help='one image client process per drone on the GCS (image_host:=false; default: all in one '
                              'pegasus_image_clients process with --host, one each with --processes)')
+    parser.add_argument('--no-live-map', dest='live_map', action='store_false', default=True,
+                        help='live_map:=false: no pegasus_live_map during the flight (default: on, as in the mission)')
     parser.add_argument('--timeout', type=int, default=900, help='s per mission (the mission runner\'s)')
     parser.add_argument('--json', help='also write the rows here')
     args = parser.parse_args()
@@ -312,7 +315,8 @@ def main():
         rospy.init_node('fleet_benchmark', disable_signals=True)
         for count in args.counts:
             loads.append(os.getloadavg()[0])
-            row = run_one(count, args.viewpoints, args.host, workdir, args.timeout, port, args.image_host and args.host)
+            row = run_one(count, args.viewpoints, args.host, workdir, args.timeout, port, args.image_host and args.host,
+                             args.live_map)
             loads.append(os.getloadavg()[0])
             rows.append(row)
             print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s' % (
@@ -327,7 +331,7 @@ def main():
           % (started, time.strftime('%H:%M'), platform.node(), platform.machine(), os.cpu_count(), min(loads),
              max(loads), ('one host process (sim_host)' if args.host else 'four processes per drone') + (
                  ', image clients in one process' if args.image_host and args.host else ', one image client process '
-                 'per drone'), args.viewpoints,
+                 'per drone') + (', live map on' if args.live_map else ', live map off'), args.viewpoints,
              workdir))
     header = ('drones', 'region m', 'viewpoints (unreachable)', 'result', 'lost', 'mission s', 'images / expected',
               'procs', 'CPU %', 'RSS MB',
