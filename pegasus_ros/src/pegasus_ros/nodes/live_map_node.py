@@ -68,6 +68,7 @@ import threading
 import time
 
 from pegasus_ros.live_map.config import LiveMapConfig
+from pegasus_ros.station.config import DisplayConfig
 from pegasus_uav_ros.params import ParameterSet
 
 COVERAGE_COLOURS = {'registered': (0.1, 0.85, 0.2), 'imaged': (1.0, 0.85, 0.0), 'uncovered': (0.95, 0.1, 0.1)}
@@ -105,8 +106,8 @@ class LiveMapNodeOptions:
     refine_nice: int = 10
     refine_idle: float = 0.5
     display_period: float = 0.25
-    display_resolution: float = 0.25
-    display_max_points: int = 250000
+    display_resolution: float = DisplayConfig.orthophoto_resolution  # the station's map display, one default
+    display_max_points: int = DisplayConfig.orthophoto_max_points
     marker_scale: float = 2.0
     status_period: float = 2.0
 
