@@ -211,15 +211,17 @@ class Watcher(object):
             sub.unregister()
 
 
-def run_one(count, viewpoints, host, workdir, timeout, port, image_host, live_map=True):
-    """One mission of ``count`` drones through mission_sim.launch (its own output folder); its row."""
-    output_dir = os.path.join(workdir, 'mission-%d' % count)
+def run_one(count, viewpoints, host, workdir, timeout, port, image_host, live_map=True, run=1):
+    """One mission of ``count`` drones through mission_sim.launch (its own output folder, ``run`` numbering the
+    repeats of a count); its row."""
+    name = '%d' % count if run == 1 else '%d-%d' % (count, run)
+    output_dir = os.path.join(workdir, 'mission-%s' % name)
     os.makedirs(output_dir)
     polygon = region_for(count, viewpoints)
-    region_file = os.path.join(workdir, 'region-%d.yaml' % count)
+    region_file = os.path.join(workdir, 'region-%s.yaml' % name)
     with open(region_file, 'w') as stream:
         yaml.safe_dump({'frame_id': 'pegasus_map', 'polygon': polygon}, stream)
-    log = open(os.path.join(workdir, 'roslaunch-%d.log' % count), 'w')
+    log = open(os.path.join(workdir, 'roslaunch-%s.log' % name), 'w')
     process = subprocess.Popen(['roslaunch', '-p', str(port), 'pegasus_ros', 'mission_sim.launch',
                                 'count:=%d' % count, 'network:=ns3', 'region_file:=%s' % region_file,
                                 'output_dir:=%s' % output_dir, 'sim_host:=%s' % ('true' if host else 'false'),
@@ -313,10 +315,10 @@ def main():
                     raise
                 time.sleep(0.5)
         rospy.init_node('fleet_benchmark', disable_signals=True)
-        for count in args.counts:
+        for position, count in enumerate(args.counts):
             loads.append(os.getloadavg()[0])
             row = run_one(count, args.viewpoints, args.host, workdir, args.timeout, port, args.image_host and args.host,
-                             args.live_map)
+                          args.live_map, run=args.counts[:position + 1].count(count))
             loads.append(os.getloadavg()[0])
             rows.append(row)
             print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s' % (

@@ -18,7 +18,7 @@ import time
 import cv2
 import numpy as np
 
-from pegasus_ros.images.client import ImageClient, TransferError
+from pegasus_ros.images.client import MIN_TIMEOUT, ImageClient, TransferError
 from pegasus_testing.loopback_image_server import LoopbackImageServer
 from pegasus_testing.udp_relay import Impairment, UdpRelay
 from pegasus_uav_ros.geodesy import load_geoid
@@ -105,7 +105,7 @@ def main(argv=None):
     parser.add_argument('--height', type=int, default=480)
     parser.add_argument('--quality', type=int, default=90)
     parser.add_argument('--timeout', type=float, default=1.0)
-    parser.add_argument('--min-timeout', type=float, default=0.02)
+    parser.add_argument('--min-timeout', type=float, default=MIN_TIMEOUT)
     parser.add_argument('--max-retries', type=int, default=10)
     parser.add_argument('--seed', type=int, default=0)
     args = parser.parse_args(argv)

@@ -377,3 +377,31 @@ def test_the_image_clients_host_checks_every_drones_entry():
                              'the same udp_port')):
         with pytest.raises(ValueError, match=reason):
             client_specs(entries)
+
+
+
+BIG_IMAGE = b'\xff\xd8' + os.urandom(120000) + b'\xff\xd9'  # 128 packets, the size of a simulated photo
+# a 20 ms round trip, answers held up 150 ms every 0.4 s (the emulator's lag p95 at ten drones before the fix):
+# each transfer (about 0.3 s) meets a stall
+STALLING = Impairment(delay=0.01, stall=0.15, stall_period=0.4)
+
+
+def _retries_through_stalls(client_socket, **options):
+    """Retries and packets of three images through a link that stalls now and then."""
+    retries = packets = 0
+    with LoopbackImageServer(lambda t: BIG_IMAGE) as server, \
+            UdpRelay(server.address, Impairment(delay=0.01), STALLING) as relay:
+        client = ImageClient(client_socket, relay.address, **options)
+        for _ in range(3):
+            result = client.fetch()
+            assert result.data == BIG_IMAGE
+            retries += result.stats.retries
+            packets += result.stats.total_pkts
+    return retries, packets
+
+
+def test_a_link_that_stalls_is_not_flooded_with_repeated_requests(client_socket):
+    # With G = 20 ms every request in flight was repeated at each stall of the emulated mesh: the image traffic
+    # doubled and so did the emulator's work (doc/image-transfer.md). The defaults wait the stall out.
+    retries, packets = _retries_through_stalls(client_socket)
+    assert retries <= 0.02 * packets

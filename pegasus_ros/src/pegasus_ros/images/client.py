@@ -39,6 +39,10 @@ from pegasus_uav_ros.protocol.messages import (
 )
 
 TOKEN_SIZE = 8
+#: G of the retransmission timeout, as Linux's TCP_RTO_MIN (RFC 6298's G is the clock granularity): a round
+#: trip that jumps (a mesh re-routing, a relay's queue, the emulator falling behind) does not time out every
+#: request in flight. With 20 ms, ten simulated drones requested every chunk twice (doc/image-transfer.md).
+MIN_TIMEOUT = 0.2
 
 
 class TransferError(RuntimeError):
@@ -229,7 +233,7 @@ class ImageClient(object):
     ``on_invalid(reason)`` is told about each received datagram that is dropped as malformed or corrupt.
     """
 
-    def __init__(self, sock, remote_address, window=16, timeout=1.0, max_retries=10, min_timeout=0.02,
+    def __init__(self, sock, remote_address, window=16, timeout=1.0, max_retries=10, min_timeout=MIN_TIMEOUT,
                  codec=None, clock=time.monotonic, on_invalid=None):
         if int(window) < 1:
             raise ValueError('window must be at least 1, got %r' % window)

@@ -21,7 +21,7 @@ without one the original MD5 framing, with a warning at start; dropped datagrams
     ``~window`` (int, 16): PKT requests in flight; 1 is stop-and-wait.
     ``~timeout`` (float, 1.0 s): longest wait for a reply before a request is sent again (the first wait, every
     REQUEST, and the cap of the adaptive retransmission timeout).
-    ``~min_timeout`` (float, 0.02 s): lower bound of the adaptive retransmission timeout.
+    ``~min_timeout`` (float, 0.2 s): G of the adaptive retransmission timeout (SRTT + max(G, 4 RTTVAR)).
     ``~max_retries`` (int, 10): resends of one request before the transfer fails.
     ``~interval`` (float, 0 s): when positive, also grab an image every ``interval`` seconds.
     ``~geoid_model`` (str, ``egm96``), ``~geoid_separation`` (float, 0 m): to turn the EXIF altitude (above
@@ -62,7 +62,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker
 
-from pegasus_ros.images.client import ImageClient, TransferError
+from pegasus_ros.images.client import MIN_TIMEOUT, ImageClient, TransferError
 from pegasus_ros.images.store import ExifError, ImageStore, read_geotag
 from pegasus_uav_ros.geodesy import PegasusMapFrame, load_geoid
 from pegasus_uav_ros.nodes.link_diagnostics import LinkDiagnostics, log_start, open_endpoint
@@ -209,7 +209,7 @@ class ImageSubscriberOptions:
     save_directory: str = ''
     window: int = 16
     timeout: float = 1.0
-    min_timeout: float = 0.02
+    min_timeout: float = MIN_TIMEOUT
     max_retries: int = 10
     interval: float = 0.0
     geoid_model: str = 'egm96'

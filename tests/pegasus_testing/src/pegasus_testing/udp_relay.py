@@ -1,4 +1,4 @@
-"""A UDP relay on loopback that impairs traffic: delay, jitter, loss, duplication, reordering.
+"""A UDP relay on loopback that impairs traffic: delay, jitter, loss, duplication, reordering, stalls.
 
 It sits between the image client and the image server in the tests and in the transfer benchmark:
 the client sends to :attr:`UdpRelay.address`, the relay forwards to ``target`` from its own socket and sends
@@ -20,16 +20,23 @@ class Impairment(object):
 
     ``delay``: one-way delay (s); ``jitter``: extra delay uniform in [0, jitter] (s); ``loss``,
     ``duplicate``, ``reorder``: probabilities; a reordered datagram is held back by an extra delay uniform in
-    [``reorder_delay`` / 2, ``reorder_delay``], so later ones overtake it.
+    [``reorder_delay`` / 2, ``reorder_delay``], so later ones overtake it. ``stall``: for the first ``stall``
+    seconds of every ``stall_period`` (from the relay's start) nothing is delivered; what falls due then is
+    delivered when the stall ends, as by a mesh re-routing or an emulator that fell behind.
     """
 
-    def __init__(self, delay=0.0, jitter=0.0, loss=0.0, duplicate=0.0, reorder=0.0, reorder_delay=0.005):
+    def __init__(self, delay=0.0, jitter=0.0, loss=0.0, duplicate=0.0, reorder=0.0, reorder_delay=0.005,
+                 stall=0.0, stall_period=1.0):
         for name, value in (('loss', loss), ('duplicate', duplicate), ('reorder', reorder)):
             if not 0.0 <= float(value) <= 1.0:
                 raise ValueError('%s must be a probability, got %r' % (name, value))
-        for name, value in (('delay', delay), ('jitter', jitter), ('reorder_delay', reorder_delay)):
+        for name, value in (('delay', delay), ('jitter', jitter), ('reorder_delay', reorder_delay),
+                            ('stall', stall)):
             if not float(value) >= 0.0:
                 raise ValueError('%s must be 0 or more seconds, got %r' % (name, value))
+        if not float(stall_period) > float(stall):
+            raise ValueError('stall_period must be longer than the stall, got %r' % (stall_period,))
+        self.stall, self.stall_period = float(stall), float(stall_period)
         self.delay, self.jitter = float(delay), float(jitter)
         self.loss, self.duplicate, self.reorder = float(loss), float(duplicate), float(reorder)
         self.reorder_delay = float(reorder_delay)
@@ -46,6 +53,13 @@ class Impairment(object):
                 extra += rng.uniform(self.reorder_delay / 2.0, self.reorder_delay)
             delays.append(self.delay + extra)
         return delays
+
+    def delivery_time(self, due, start):
+        """When a datagram due at ``due`` is delivered, stalls counted from ``start``."""
+        if not self.stall:
+            return due
+        phase = (due - start) % self.stall_period
+        return due + (self.stall - phase) if phase < self.stall else due
 
 
 class DirectionStats(object):
@@ -89,6 +103,7 @@ class UdpRelay(object):
             sock.setblocking(False)
         self._client = None
         self._queue = []
+        self._started = time.monotonic()
         self._sequence = itertools.count()
         self._stop = threading.Event()
         self._thread = None
@@ -129,7 +144,8 @@ class UdpRelay(object):
             stats.duplicated += 1
         now = time.monotonic()
         for delay in delays:
-            heapq.heappush(self._queue, (now + delay, next(self._sequence), sock, destination, datagram, stats))
+            due = impairment.delivery_time(now + delay, self._started)
+            heapq.heappush(self._queue, (due, next(self._sequence), sock, destination, datagram, stats))
 
     def _deliver_due(self):
         now = time.monotonic()
