@@ -233,6 +233,8 @@ def test_the_simulated_mission_has_any_number_of_drones_through_the_emulator(tmp
     assert fleet.names == names
     emulator = resolved.private('/pegasus_net_sim')
     assert emulator['drones'] == names
+    # the proxy table is a mapping: an earlier launch's rows for more drones must not stay on the roscore
+    assert '/pegasus_net_sim/' in resolved.clear_params
     table = {(node, r['port']): r for node, rows in emulator['proxy_table'].items() for r in rows}
     links = emulator_ports(fleet)
     controller = resolved.private('/pegasus_controller')

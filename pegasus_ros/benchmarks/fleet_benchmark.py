@@ -73,8 +73,8 @@ def component_of(pid):
     try:
         with open('/proc/%d/cmdline' % pid, 'rb') as stream:
             argv = [a.decode(errors='replace') for a in stream.read().split(b'\0') if a]
-    except OSError:
-        return None
+    except OSError:  # it ended between two reads of /proc
+        return 'other'
     for arg in argv:
         if arg.startswith('__name:='):
             return arg[len('__name:='):].replace('pegasus_', '')
@@ -259,11 +259,12 @@ def run_one(count, viewpoints, host, workdir, timeout, port, image_host, live_ma
     lag = (watcher.net[-1] if watcher.net else {}).get('realtime_lag', {})
     started = watcher.running_since or sampler.started
     with open(os.path.join(output_dir, 'plan.json')) as stream:
-        plan = json.load(stream)['stats']  # the mission's own plan: viewpoints, unreachable, images expected
+        # the mission's own plan: viewpoints, unreachable, images expected (none when the mission failed first)
+        plan = json.load(stream)['stats'] or {}
     images = [name for name in os.listdir(os.path.join(output_dir, 'images')) if name.endswith('.jpeg')]
     return dict(count=count, result=report['result'], lost=report.get('lost', []), mission_s=round(ended - started, 1),
-                images=len(images), images_expected=plan['images_expected'], viewpoints=plan['viewpoints'],
-                unreachable=plan['unreachable'],
+                images=len(images), images_expected=plan.get('images_expected', 0),
+                viewpoints=plan.get('viewpoints', 0), unreachable=plan.get('unreachable', 0),
                 images_failed=sum(a['images_failed'] for a in agents.values()),
                 cpu_percent=round(sum(c['cpu_percent'] for c in components.values()), 1),
                 rss_mb=round(sum(c['rss_mb'] for c in components.values()), 1),
@@ -321,9 +322,13 @@ def main():
                           args.live_map, run=args.counts[:position + 1].count(count))
             loads.append(os.getloadavg()[0])
             rows.append(row)
-            print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s' % (
-                count, row['result'], row['mission_s'], row['images'], row['images_expected'], row['lost']),
-                flush=True)
+            if args.json:  # after every mission, so that a later failure keeps the rows so far
+                with open(args.json, 'w') as stream:
+                    json.dump(rows, stream, indent=2)
+            print('[fleet_benchmark] %d drones: %s in %.0f s, %d/%d images, lost %s, heartbeat RTT p95 %s ms, '
+                  'setpoints %s Hz (lowest), emulator lag p95 %s ms' % (
+                      count, row['result'], row['mission_s'], row['images'], row['images_expected'], row['lost'],
+                      row['rtt_p95_ms'], row['setpoint_hz_min'], row['lag_p95_ms']), flush=True)
     finally:
         os.killpg(core.pid, signal.SIGINT)
         core.wait(30)
@@ -351,9 +356,6 @@ def main():
     for r in rows:
         print('  %d drones: %s' % (r['count'], ', '.join('%s %.0f%% %.0f MB (%d)' % (
             name, c['cpu_percent'], c['rss_mb'], c['processes']) for name, c in r['components'].items())))
-    if args.json:
-        with open(args.json, 'w') as stream:
-            json.dump(rows, stream, indent=2)
     ok = all(r['result'] == 'completed' and not r['lost'] and r['images'] == r['images_expected'] for r in rows)
     return 0 if ok else 1
 

@@ -25,7 +25,10 @@
            command="$(find pegasus_uav_ros)/pegasus_fleet.py params $(arg fleet_file) net_sim --out $(arg generated_dir)/net_sim.yaml"/>
     <rosparam command="load" ns="pegasus_net_sim" file="$(arg generated_dir)/net_sim.yaml"/>
   </group>
-  <node pkg="pegasus_ros" type="pegasus_net_sim.py" name="pegasus_net_sim" output="screen" required="true">
+  <!-- clear_params: a proxy table is a mapping, so rows of an earlier launch on the same roscore (more drones)
+       would stay and be refused -->
+  <node pkg="pegasus_ros" type="pegasus_net_sim.py" name="pegasus_net_sim" output="screen" required="true"
+        clear_params="true">
     <param name="count" value="$(arg count)" if="$(eval arg('count') != '')"/>
     <param name="port_offset" value="$(arg port_offset)" if="$(eval arg('port_offset') != '')"/>
     <rosparam param="station_position" subst_value="true"

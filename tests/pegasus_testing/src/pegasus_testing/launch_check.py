@@ -95,7 +95,8 @@ def write_stub_packages(folder, packages=('mavros', 'gscam')):
 
 class Resolved(object):
     """A resolved launch: ``nodes`` {full name: {package, type, namespace, remaps, ...}} and ``params`` {key:
-    value} as the parameter server would hold them (leaves only); ``error`` the loader's message if it
+    value} as the parameter server would hold them (leaves only), ``clear_params`` the namespaces it empties
+    first; ``error`` the loader's message if it
     refused, ``stderr`` what the commands it ran said (a refused fleet file's reasons)."""
 
     def __init__(self, report, stderr=''):
@@ -104,6 +105,7 @@ class Resolved(object):
         self.nodes = report.get('nodes', {})
         self.tree = report.get('params', {})
         self.files = report.get('files', [])
+        self.clear_params = report.get('clear_params', [])  # namespaces roslaunch empties before it sets params
         self.params = {}
 
         def walk(prefix, value):
@@ -176,7 +178,8 @@ def _load(launch_file, args):
                        'remaps': [list(r) for r in node.remap_args], 'args': node.args, 'required': node.required,
                        'respawn': node.respawn, 'output': node.output}
     params = server_view([(p.key, p.value) for p in config.params.values()])
-    return {'nodes': nodes, 'params': params, 'files': sorted(set(config.roslaunch_files))}
+    return {'nodes': nodes, 'params': params, 'files': sorted(set(config.roslaunch_files)),
+            'clear_params': sorted(config.clear_params)}
 
 
 if __name__ == '__main__':
