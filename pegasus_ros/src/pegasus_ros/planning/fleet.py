@@ -263,6 +263,20 @@ class FleetPlanner(object):
         (:mod:`.tether`) for small fleets short of relays (first: their plans bound the others early), then the
         greedy with each sweep and weighting, with the parking schedule too when there is one."""
         out = []
+        if schedule and self.n == 3 and self.rule.mode == 'connected':
+            from .chain import CHAIN_VARIANTS, ChainPlanner
+            chain = ChainPlanner(self)
+            checker = PlanChecker(self)
+            level = self.base_tree[0]
+
+            def chained(deadline, bound, c1, c2, park_ratio, slack):
+                paths = chain.simulate(start, reachable, level, c1, c2, park_ratio, slack)
+                return paths if paths is not None and checker.valid(*checker.pack(paths)) else None
+
+            for c1, c2 in chain.candidates(level):
+                for label, park_ratio, slack in CHAIN_VARIANTS:
+                    out.append(('tether-chain-%s' % label, lambda deadline, bound, a=c1, b=c2, r=park_ratio, s=slack:
+                                chained(deadline, bound, a, b, r, s)))
         if schedule and self.n <= MAX_TETHERED:
             from .tether import TETHER_VARIANTS, TetherPlanner
             tether = TetherPlanner(self)

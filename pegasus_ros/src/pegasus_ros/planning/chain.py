@@ -1,0 +1,482 @@
+"""Chain sweeps for three drones short of relays: the front's route first, then its two relays by dynamic
+programming (a variant of the fleet planner, ``algorithm: fleet``; the ``tether-chain`` variants).
+
+With rule ``connected`` and 3 drones whose far viewpoints (hop level 3 from the station) need the two others as
+a chain, a plan wastes poses whenever a drone hovers or revisits before its last move. This planner builds the
+plan in the order the lower bound (:mod:`.bounds`) suggests:
+
+1. **Parking cells.** c2 (hop 2) links the most far cells, c1 (hop 1) is linked to c2 and reaches the most far
+   cells within two links; a few such pairs are tried (:meth:`ChainPlanner.candidates`).
+2. **The front's route**: the far cells c1 cannot support first, then those c1 supports (through some hop-2
+   cell) but c2 does not, then those linked to c2; each group in the order of a short tour (nearest neighbour,
+   2-opt), walked along shortest grid paths, preferring cells not yet on the route.
+3. **The relays** (drone B at hop <= 2, drone C at hop 1, in the chain station - C - B - front) follow by
+   dynamic programming over (index, B's cell, C's cell, mode): mode 0 both move, 1 C parked for good, 2 both
+   parked. A backward pass computes, per index, the states from which the rest of the route can still be
+   supported (links at the poses and, for any timing of the moves, between both ends of every move), with C
+   parked by the time the front reaches the second group and B by the third. A forward pass then takes, at
+   every index, the feasible joint move of the relays with the most new viewpoints (a drone that hovers or
+   revisits before parking costs a pose; parking with viewpoints of its level left costs their clean-up).
+4. **Clean-up**: what is left is toured by the front with both relays parked, over moves that keep it linked
+   to the station or a parked relay at both ends.
+
+The plan is kept only if the fleet planner's plan checker finds it valid. Work: O(T 81 |B| |C|) booleans for the
+backward pass (T the route's indices, |B| the cells of hop <= 2, |C| those of hop 1), refused beyond
+MAX_TABLE_BYTES; the rest is O(T V).
+"""
+import math
+
+import numpy as np
+
+from .model import MOVES, STAY
+
+MAX_TABLE_BYTES = 48 * 1024 * 1024  # the backward pass' feasible sets (3 modes x T x |B| x |C| booleans)
+MAX_WAITS = 6  # waits of the front inserted at one index at most
+CANDIDATES = 1  # (c1, c2) pairs tried (more cost about 1 s each on 1,000 viewpoints and did not help)
+NEW = 10.0  # worth of a relay's new viewpoint
+WASTE = 3.0  # a relay that hovers or revisits before it parks
+PULL = 0.3  # per cell of a moving relay's distance to the nearest viewpoint left at its levels
+PARKING = 1000.0  # a relay parks when it should (see park_ratio), and not before unless nothing else is valid
+# (name, park_ratio: a relay parks once the indices left exceed this many times the viewpoints left at its
+# levels, they are then the front's clean-up; slack: indices after the earliest a relay could park for good
+# by which it must)
+CHAIN_VARIANTS = (('late', 2.0, 10), ('lean', 2.0, 4))
+
+
+class ChainPlanner(object):
+    """Chain sweeps over the fleet planner's tables (``planner``: a :class:`FleetPlanner` with its distances
+    computed, 3 drones)."""
+
+    def __init__(self, planner):
+        self.fp = planner
+        self.codes = sorted(set(planner.codes) | {STAY})
+        self.deadlines = False
+        opposite = {code: MOVES.index((-MOVES[code][0], -MOVES[code][1])) for code in self.codes}
+        self.back = [self.codes.index(opposite[code]) for code in self.codes]  # column of the reverse move
+
+    # -- parking cells and the front's route -------------------------------------------------------------
+    def candidates(self, level):
+        """(c1, c2) pairs: the hop-2 cells linking the most far cells, each with the hop-1 cell linked to it that
+        reaches the most far cells within two links."""
+        link = self.fp.link
+        far = level == 3
+        mid = level == 2
+        two = [(int((link[q] & far).sum()), int(q)) for q in np.nonzero(mid)[0]]
+        two.sort(key=lambda t: (-t[0], t[1]))
+        out = []
+        for _m, c2 in two:
+            ones = [int(p) for p in np.nonzero((level == 1) & link[c2])[0]]
+            if not ones:
+                continue
+            reach = [(int((link[link[p] & mid].any(axis=0) & far).sum()), p) for p in ones]
+            c1 = max(reach, key=lambda t: (t[0], -t[1]))[1]
+            out.append((c1, c2))
+            if len(out) >= CANDIDATES:
+                break
+        return out
+
+    def groups(self, level, c1, c2):
+        """The far cells in the front's order: [not supported by c1, supported by c1 only, linked to c2]."""
+        link = self.fp.link
+        far = level == 3
+        third = far & link[c2]
+        by_c1 = link[link[c1] & (level == 2)].any(axis=0) & far
+        return [far & ~by_c1 & ~third, by_c1 & ~third, third]
+
+    def regions(self, level, c1, c2):
+        """Where the front may be in each phase: anywhere (both relays free), linked to a hop <= 2 cell linked to
+        c1 (C parked there), linked to c2 (both parked)."""
+        link = self.fp.link
+        relay = (level == 1) | (level == 2)
+        return [level > 0, link[link[c1] & relay].any(axis=0) & (level > 0), link[c2] & (level > 0)]
+
+    def route(self, start, groups, regions):
+        """The front's cells, index by index (adjacent steps), through every group in turn, inside the group's
+        region; the index at which it first reaches each group's first target. (None, ...) when a target
+        cannot be reached inside its region."""
+        seen = np.zeros(self.fp.V, dtype=bool)
+        cells = [int(start)]
+        seen[start] = True
+        firsts = []
+        before = regions[0]
+        for group, region in zip(groups, regions):
+            left = np.nonzero(group & ~seen)[0]
+            firsts.append(None)
+            if len(left) == 0:
+                continue
+            for target in self.lanes(cells[-1], left):
+                if seen[target]:
+                    continue
+                # to the group's first target inside the previous region (the relay parks there), then inside its own
+                steps = self._walk(cells[-1], int(target), region if firsts[-1] is not None else before, seen)
+                if steps is None:
+                    return None, firsts
+                for q in steps:
+                    cells.append(q)
+                    seen[q] = True
+                if firsts[-1] is None:
+                    firsts[-1] = len(cells) - 1
+            before = region
+        return cells, firsts
+
+    def lanes(self, start, cells):
+        """``cells`` in radial lanes around the station (out and back along rays, the angle advancing one cell
+        at a time), from the side of ``start``: the relays' support moves slowly."""
+        xy = self.fp.xy
+        sx, sy = self.fp.rule.station
+        cells = np.asarray(cells, dtype=np.int64)
+        theta = np.arctan2(xy[cells, 1] - sy, xy[cells, 0] - sx)
+        r = np.hypot(xy[cells, 0] - sx, xy[cells, 1] - sy)
+        width = self.fp.problem.grid.cell_size / max(1.0, float(r.mean()))
+        t0 = math.atan2(xy[start, 1] - sy, xy[start, 0] - sx)
+        r0 = math.hypot(xy[start, 0] - sx, xy[start, 1] - sy)
+        lane = np.floor((theta - theta.min()) / width).astype(np.int64)
+        if abs(t0 - theta.max()) < abs(t0 - theta.min()):
+            lane = lane.max() - lane
+        outward = abs(r0 - r.min()) <= abs(r0 - r.max())
+        order = []
+        for k in np.unique(lane):
+            members = cells[lane == k]
+            radii = r[lane == k]
+            members = members[np.argsort(radii if outward else -radii, kind='stable')]
+            order.extend(int(c) for c in members)
+            outward = not outward
+        return order
+
+    def _walk(self, start, target, region, seen):
+        """Cells from ``start`` (excluded) to ``target`` along a shortest path inside ``region`` (breadth first),
+        preferring cells not yet seen; None when there is none."""
+        nb = self.fp.nb
+        parent = {start: None}
+        frontier = [start]
+        while frontier and target not in parent:
+            nxt = []
+            for u in sorted(frontier, key=lambda c: bool(seen[c])):
+                for code in self.codes:
+                    q = int(nb[u, code])
+                    if q >= 0 and q not in parent and region[q]:
+                        parent[q] = u
+                        nxt.append(q)
+            frontier = nxt
+        if target not in parent:
+            return None
+        steps = []
+        q = target
+        while q != start:
+            steps.append(q)
+            q = parent[q]
+        return steps[::-1]
+
+    # -- the relays -------------------------------------------------------------------------------------
+    def _tables(self, level):
+        fp = self.fp
+        B = np.nonzero((level == 1) | (level == 2))[0]
+        C = np.nonzero(level == 1)[0]
+        nb, nc = len(B), len(C)
+        posB = np.full(fp.V + 1, nb, dtype=np.int64)
+        posB[B] = np.arange(nb)
+        posC = np.full(fp.V + 1, nc, dtype=np.int64)
+        posC[C] = np.arange(nc)
+        moveB = np.array([[posB[fp.nb[b, code]] for code in self.codes] for b in B], dtype=np.int64).reshape(nb, -1)
+        moveC = np.array([[posC[fp.nb[c, code]] for code in self.codes] for c in C], dtype=np.int64).reshape(nc, -1)
+        LBC = np.zeros((nb + 1, nc + 1), dtype=bool)
+        LBC[:nb, :nc] = fp.link[np.ix_(B, C)]
+        return B, C, moveB, moveC, LBC
+
+    def repair(self, route, b0, c0, level):
+        """The route with waits of the front inserted where no relay positions reachable from (b0, c0) support
+        its next move (forward reachability over (B's cell, C's cell)); None beyond MAX_WAITS at one index."""
+        fp = self.fp
+        B, C, moveB, moveC, LBC = self._tables(level)
+        nb, nc = len(B), len(C)
+        linkB = np.zeros((fp.V, nb + 1), dtype=bool)
+        linkB[:, :nb] = fp.link[:, B]
+        posC = {int(c): i for i, c in enumerate(C)}
+        sb, sc = np.nonzero(B == b0)[0], np.nonzero(C == c0)[0]
+        if len(sb) == 0 or len(sc) == 0:
+            return None
+        F = np.zeros((nb + 1, nc + 1), dtype=bool)
+        F[sb[0], sc[0]] = bool(linkB[route[0], sb[0]] and LBC[sb[0], sc[0]] and route[0] != c0)
+        if not F.any():
+            return None
+        route = list(route)
+        k, waits = 0, 0
+        while k < len(route) - 1:
+            a, a1 = route[k], route[k + 1]
+            G = F & linkB[a1][:, None]
+            nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
+            for db in range(len(self.codes)):
+                prev = moveB[:, self.back[db]]
+                X = G[prev] & LBC[:nb]  # (B's new cell, C's old cell)
+                for dc in range(len(self.codes)):
+                    nxt[:nb, :nc] |= X[:, moveC[:, self.back[dc]]] & LBC[prev][:, :nc]
+            nxt &= (linkB[a1] & linkB[a])[:, None] & LBC
+            if a1 in posC:
+                nxt[:, posC[a1]] = False
+            if nxt.any():
+                F, k, waits = nxt, k + 1, 0
+                continue
+            waits += 1
+            if waits > MAX_WAITS:
+                return None
+            route.insert(k + 1, a)
+        return route
+
+    def backward(self, route, kC, kB, level):
+        """The feasible sets S[mode, index, B's cell, C's cell] (cells as positions in the B and C sets, the last
+        one padding): from there the rest of ``route`` can be supported, with C parked from index kC at the
+        latest and B from kB; None when the tables would exceed MAX_TABLE_BYTES."""
+        fp = self.fp
+        T = len(route) - 1
+        B, C, moveB, moveC, LBC = self._tables(level)
+        nb, nc = len(B), len(C)
+        if 3 * (T + 1) * (nb + 1) * (nc + 1) > MAX_TABLE_BYTES:
+            return None
+        route = np.asarray(route, dtype=np.int64)
+        LA = np.zeros((T + 1, nb + 1), dtype=bool)  # B linked to the front at index k
+        LA[:, :nb] = fp.link[np.ix_(route, B)]
+        notA = np.ones((T + 1, nc + 1), dtype=bool)
+        notA[:, nc] = False
+        hit = np.nonzero(C[None, :] == route[:, None])
+        notA[hit[0], hit[1]] = False
+        S = np.zeros((3, T + 1, nb + 1, nc + 1), dtype=bool)
+        LBCc = [LBC[:nb][:, moveC[:, dc]] for dc in range(moveC.shape[1])]  # B's cell linked to C's new cell
+        for k in range(T, -1, -1):
+            valid = LA[k][:, None] & LBC & notA[k][None, :]
+            if k == T:
+                for m in range(3):
+                    S[m, k] = valid
+            else:
+                S[2, k] = valid & S[2, k + 1]
+                reach1 = S[1, k + 1] | S[2, k + 1]
+                reach0 = S[0, k + 1] | reach1
+                keep = valid & LA[k + 1][:, None]
+                one = np.zeros((nb + 1, nc + 1), dtype=bool)
+                zero = np.zeros((nb + 1, nc + 1), dtype=bool)
+                for db in range(moveB.shape[1] if k < kB else 0):
+                    b1 = moveB[:, db]
+                    gate = LA[k][b1][:, None] & LBC[b1]  # (nb, nc+1): B's new cell linked to the front before, to C
+                    one[:nb] |= gate & reach1[b1]
+                    if k >= kC:
+                        continue  # mode 0 is over: C is parked
+                    inner = np.zeros((nb, nc), dtype=bool)
+                    rows = reach0[b1]
+                    for dc in range(moveC.shape[1]):
+                        inner |= LBCc[dc] & rows[:, moveC[:, dc]]
+                    zero[:nb, :nc] |= gate[:, :nc] & inner
+                S[1, k] = keep & one & (k < kB)
+                S[0, k] = keep & zero & (k < kC)
+        return S
+
+    def forward(self, S, route, b0, c0, level, todo, park_ratio):
+        """B's and C's cells index by index along ``route`` from (b0, c0) inside the feasible sets ``S``, or
+        None when the start is not in them."""
+        B, C, moveB, moveC, LBC = self._tables(level)
+        nb = len(B)
+        LA = np.zeros((len(route), nb + 1), dtype=bool)
+        LA[:, :nb] = self.fp.link[np.ix_(np.asarray(route, dtype=np.int64), B)]
+        start_b, start_c = np.nonzero(B == b0)[0], np.nonzero(C == c0)[0]
+        if len(start_b) == 0 or len(start_c) == 0 or not S[0, 0, start_b[0], start_c[0]]:
+            return None
+        return self._forward(S, route, B, C, moveB, moveC, LBC, LA, int(start_b[0]), int(start_c[0]),
+                             self.codes.index(STAY), level, todo, park_ratio)
+
+    def _forward(self, S, route, B, C, moveB, moveC, LBC, LA, b, c, stay, level, todo, park_ratio):
+        fp = self.fp
+        dist = fp.dist
+        T = len(route) - 1
+        todo = todo.copy()
+        todo[[route[0], B[b], C[c]]] = False
+        bs, cs = [int(B[b])], [int(C[c])]
+        mode = 0
+        levels_of = {'B': (level == 1) | (level == 2), 'C': level == 1}
+        for k in range(T):
+            a0, a1 = int(route[k]), int(route[k + 1])
+            left_B, left_C = todo & levels_of['B'], todo & levels_of['C']
+            must = left_B & ~self.after  # what the front cannot reach once both relays are parked
+            if must.any():
+                left_B = must  # B is drawn to these first and does not park before
+            near_B = dist[:, left_B].min(axis=1) if left_B.any() else np.zeros(fp.V)
+            near_C = dist[:, left_C].min(axis=1) if left_C.any() else np.zeros(fp.V)
+            # a relay parks once the indices left exceed ``park_ratio`` x the viewpoints left at its levels
+            want = {'C': int(left_C.sum()) * park_ratio <= T - k,
+                    'B': not must.any() and int(left_B.sum()) * park_ratio <= T - k}
+            best = None
+            for db in (range(moveB.shape[1]) if mode < 2 else [stay]):
+                b1 = int(moveB[b, db])
+                if b1 >= len(B) or not (LA[k][b1] and LA[k + 1][b] and LBC[b1, c]):
+                    continue
+                for dc in (range(moveC.shape[1]) if mode < 1 else [stay]):
+                    c1 = int(moveC[c, dc])
+                    if c1 >= len(C) or not LBC[b, c1]:
+                        continue
+                    cb, cc = int(B[b1]), int(C[c1])
+                    if a0 == a1 and db == stay and dc == stay:
+                        continue  # someone moves at every index
+                    if cb == cc or not self._no_conflict((a0, int(B[b]), int(C[c])), (a1, cb, cc)):
+                        continue
+                    for m in range(mode, 3):
+                        if not S[m, k + 1, b1, c1]:
+                            continue
+                        score = 0.0
+                        for who, cell, moved, active, parks in (
+                                ('C', cc, dc != stay, m < 1, mode < 1 <= m),
+                                ('B', cb, db != stay, m < 2, mode < 2 <= m)):
+                            if mode >= (1 if who == 'C' else 2):
+                                continue
+                            new = bool(todo[cell])
+                            score += NEW * new
+                            if active:
+                                if not new:
+                                    score -= WASTE
+                                score -= PULL * min(10.0, float((near_C if who == 'C' else near_B)[cell]))
+                            elif moved and not new:
+                                score -= WASTE
+                            if parks:
+                                score += PARKING if want[who] else -PARKING
+                        if best is None or score > best[0]:
+                            best = (score, b1, c1, m)
+            if best is None:
+                return None
+            _, b, c, mode = best
+            bs.append(int(B[b]))
+            cs.append(int(C[c]))
+            todo[[bs[-1], cs[-1]]] = False
+        return bs, cs
+
+    def _no_conflict(self, P, Q):
+        """No swap and no crossing of diagonal moves between the three drones' moves P -> Q."""
+        cross = self.fp.cross
+        n = len(P)
+        for a in range(n):
+            if P[a] == Q[a]:
+                continue
+            for b in range(n):
+                if b == a:
+                    continue
+                if Q[a] == P[b] and Q[b] == P[a]:
+                    return False
+                pair = cross.get((P[a], Q[a]))
+                if pair is not None and ((P[b], Q[b]) == pair or (P[b], Q[b]) == pair[::-1]):
+                    return False
+        return True
+
+    # -- clean-up and the whole run ----------------------------------------------------------------------
+    def clean_up(self, path, fixed, todo):
+        """The front's path extended over the viewpoints left, with the relays parked at ``fixed``: moves that
+        keep it linked, at both ends, to the station or to one parked relay (breadth first to the nearest)."""
+        fp = self.fp
+        link, station = fp.link, fp.station
+        anchors = [int(f) for f in fixed]
+        todo = todo.copy()
+        todo[anchors] = False
+        blocked = set(anchors)
+        path = list(path)
+        while todo.any():
+            start = path[-1]
+            parent = {start: None}
+            frontier = [start]
+            found = None
+            while frontier and found is None:
+                nxt = []
+                for u in frontier:
+                    for code in self.codes:
+                        q = int(fp.nb[u, code])
+                        if q < 0 or q in parent or q in blocked:
+                            continue
+                        if not ((station[u] and station[q]) or any(link[x, u] and link[x, q] for x in anchors)):
+                            continue
+                        parent[q] = u
+                        if todo[q]:
+                            found = q
+                            break
+                        nxt.append(q)
+                    if found is not None:
+                        break
+                frontier = nxt
+            if found is None:
+                break
+            steps = []
+            q = found
+            while q != start:
+                steps.append(q)
+                q = parent[q]
+            for q in reversed(steps):
+                path.append(q)
+                todo[q] = False
+        return path
+
+    def simulate(self, start, reachable, level, c1, c2, park_ratio, slack):
+        """Cell paths (one per drone, each ending at its last move) of one chain sweep, or None. The viewpoints
+        a first sweep leaves beyond the front's reach with both relays parked join the front's route (in the
+        phase whose region holds them) for a second."""
+        link = self.fp.link
+        self.after = (self.fp.station | link[c1] | link[c2]) & (level > 0)  # the front's reach, both parked
+        groups = self.groups(level, c1, c2)
+        regions = self.regions(level, c1, c2)
+        best = None
+        for _attempt in range(2):
+            found = self._sweep(start, reachable, level, groups, regions, park_ratio, slack)
+            if found is None:
+                break
+            paths, left = found
+            covered = len(set(c for p in paths for c in p if reachable[c]))
+            score = (-covered, sum(len(p) for p in paths))
+            if best is None or score < best[0]:
+                best = (score, paths)
+            if not left.any():
+                break
+            groups = [g.copy() for g in groups]
+            groups[1] |= left & regions[1]
+            groups[0] |= left & ~regions[1]
+        return None if best is None else best[1]
+
+    def _sweep(self, start, reachable, level, groups, regions, park_ratio, slack):
+        """(paths, viewpoints left) of one sweep over the front's ``groups``, or None."""
+        n = len(start)
+        first = np.nonzero(groups[0])[0]
+        if len(first) == 0:
+            first = np.nonzero(groups[1] | groups[2])[0]
+        dist = self.fp.dist
+        front = min(range(n), key=lambda a: (int(dist[start[a], first].min()), a))
+        rb, rc = [a for a in range(n) if a != front]
+        route, _firsts = self.route(start[front], groups, regions)
+        if route is None:
+            return None
+        route = self.repair(route, start[rb], start[rc], level)
+        if route is None:
+            return None
+        # the earliest indices from which C, then B, can park for good (modes 1 and 2 only), then those plus the
+        # variant's slack as the deadlines of the full pass
+        S = self.backward(route, 0, len(route), level)
+        if S is None:
+            return None
+        T = len(route) - 1
+        kC = min([k for k in range(T + 1) if S[1, k].any()] or [T]) + slack
+        kB = min([k for k in range(T + 1) if S[2, k].any()] or [T]) + slack
+        S = self.backward(route, kC, kB, level)
+        todo = reachable.copy()
+        todo[route] = False  # the front's cells are its own: a relay there would image nothing new
+        found = None if S is None else self.forward(S, route, start[rb], start[rc], level, todo, park_ratio)
+        if found is None:
+            return None
+        bs, cs = found
+        todo = reachable.copy()
+        todo[route] = False
+        todo[bs] = False
+        todo[cs] = False
+        tail = self.clean_up(route, (bs[-1], cs[-1]), todo)
+        todo[tail] = False
+        paths = [None] * n
+        paths[front] = tail
+        paths[rb] = bs[:_last_move(bs) + 1]
+        paths[rc] = cs[:_last_move(cs) + 1]
+        return paths, todo
+
+
+def _last_move(cells):
+    last = 0
+    for k in range(1, len(cells)):
+        if cells[k] != cells[k - 1]:
+            last = k
+    return last
