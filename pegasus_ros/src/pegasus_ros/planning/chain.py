@@ -27,14 +27,18 @@ MAX_TABLE_BYTES; the rest is O(T V).
 import math
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 
 from .model import MOVES, STAY
+from .tether import short_tour
 
 MAX_TABLE_BYTES = 48 * 1024 * 1024  # the backward pass' feasible sets (3 modes x T x |B| x |C| booleans)
 MAX_WAITS = 6  # waits of the front inserted at one index at most
 CANDIDATES = 1  # (c1, c2) pairs tried (more cost about 1 s each on 1,000 viewpoints and did not help)
 NEW = 10.0  # worth of a relay's new viewpoint
 WASTE = 3.0  # a relay that hovers or revisits before it parks
+LOOKAHEAD = 8  # the front's next indices whose links draw B (0: any viewpoint left)
 PULL = 0.3  # per cell of a moving relay's distance to the nearest viewpoint left at its levels
 PARKING = 1000.0  # a relay parks when it should (see park_ratio), and not before unless nothing else is valid
 # (name, park_ratio: a relay parks once the indices left exceed this many times the viewpoints left at its
@@ -296,6 +300,11 @@ class ChainPlanner(object):
             must = left_B & ~self.after  # what the front cannot reach once both relays are parked
             if must.any():
                 left_B = must  # B is drawn to these first and does not park before
+            if not must.any() and LOOKAHEAD:
+                # drawn to the viewpoints it can image while the front is where it will be soon
+                soon = left_B & fp.link[route[k:k + LOOKAHEAD]].any(axis=0)
+                if soon.any():
+                    left_B = soon
             near_B = dist[:, left_B].min(axis=1) if left_B.any() else np.zeros(fp.V)
             near_C = dist[:, left_C].min(axis=1) if left_C.any() else np.zeros(fp.V)
             # a relay parks once the indices left exceed ``park_ratio`` x the viewpoints left at its levels
@@ -363,44 +372,44 @@ class ChainPlanner(object):
 
     # -- clean-up and the whole run ----------------------------------------------------------------------
     def clean_up(self, path, fixed, todo):
-        """The front's path extended over the viewpoints left, with the relays parked at ``fixed``: moves that
-        keep it linked, at both ends, to the station or to one parked relay (breadth first to the nearest)."""
+        """The front's path extended over the viewpoints left, with the relays parked at ``fixed``, in the order
+        of a short tour (:func:`.tether.short_tour`) over moves that keep it linked, at both ends, to the station
+        or to one parked relay; the viewpoints it cannot reach so are left."""
         fp = self.fp
         link, station = fp.link, fp.station
         anchors = [int(f) for f in fixed]
         todo = todo.copy()
         todo[anchors] = False
-        blocked = set(anchors)
+        if not todo.any():
+            return list(path)
+        free = (self.level > 0).copy()
+        free[anchors] = False
+        rows, cols = [], []
+        for u in np.nonzero(free)[0]:
+            for code in self.codes:
+                q = int(fp.nb[u, code])
+                if q >= 0 and q != u and free[q] and (
+                        (station[u] and station[q]) or any(link[x, u] and link[x, q] for x in anchors)):
+                    rows.append(int(u))
+                    cols.append(q)
+        graph = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(fp.V, fp.V))
+        stops = [int(path[-1])] + [int(c) for c in np.nonzero(todo)[0]]
+        D, pred = shortest_path(graph, method='D', unweighted=True, indices=stops, return_predecessors=True)
+        ok = np.isfinite(D[0, stops])
+        stops = [c for c, good in zip(stops, ok) if good]
+        index = {c: i for i, c in enumerate([int(path[-1])] + [int(c) for c in np.nonzero(todo)[0]])}
+        rows_of = [index[c] for c in stops]
+        order = short_tour(D[np.ix_(rows_of, stops)])
         path = list(path)
-        while todo.any():
-            start = path[-1]
-            parent = {start: None}
-            frontier = [start]
-            found = None
-            while frontier and found is None:
-                nxt = []
-                for u in frontier:
-                    for code in self.codes:
-                        q = int(fp.nb[u, code])
-                        if q < 0 or q in parent or q in blocked:
-                            continue
-                        if not ((station[u] and station[q]) or any(link[x, u] and link[x, q] for x in anchors)):
-                            continue
-                        parent[q] = u
-                        if todo[q]:
-                            found = q
-                            break
-                        nxt.append(q)
-                    if found is not None:
-                        break
-                frontier = nxt
-            if found is None:
-                break
-            steps = []
-            q = found
-            while q != start:
+        for k in order:
+            target = stops[k]
+            if not todo[target]:
+                continue
+            here = int(path[-1])
+            steps, q = [], target
+            while q != here:
                 steps.append(q)
-                q = parent[q]
+                q = int(pred[index[here], q])
             for q in reversed(steps):
                 path.append(q)
                 todo[q] = False
@@ -412,6 +421,7 @@ class ChainPlanner(object):
         phase whose region holds them) for a second."""
         link = self.fp.link
         self.after = (self.fp.station | link[c1] | link[c2]) & (level > 0)  # the front's reach, both parked
+        self.level = level
         groups = self.groups(level, c1, c2)
         regions = self.regions(level, c1, c2)
         best = None

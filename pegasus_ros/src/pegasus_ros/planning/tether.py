@@ -130,33 +130,10 @@ class TetherPlanner(object):
         return best
 
     def tour(self, start, cells):
-        """``cells`` in the order of a short open tour from ``start`` over the grid distances: nearest neighbour,
-        then 2-opt (reversing a stretch when that shortens the tour) for a few passes."""
-        dist = self.fp.dist
-        left = [int(c) for c in cells]
-        order, cur = [], int(start)
-        while left:
-            k = int(np.argmin(dist[cur, left]))
-            cur = left.pop(k)
-            order.append(cur)
-        seq = np.array([int(start)] + order, dtype=np.int64)
-        D = dist[np.ix_(seq, seq)].astype(np.int64)
-        idx = np.arange(len(seq))
-        for _ in range(TOUR_PASSES):
-            better = False
-            for i in range(1, len(idx) - 1):
-                a, b = idx[i - 1], idx[i]
-                c, d = idx[i:], np.append(idx[i + 1:], -1)
-                # reversing idx[i..j]: edges (a, b) + (c_j, d_j) become (a, c_j) + (b, d_j); the open end costs 0
-                old = D[a, b] + np.where(d >= 0, D[c, np.maximum(d, 0)], 0)
-                new = D[a, c] + np.where(d >= 0, D[b, np.maximum(d, 0)], 0)
-                j = int(np.argmin(new - old))
-                if new[j] < old[j]:
-                    idx[i:i + j + 1] = idx[i:i + j + 1][::-1].copy()
-                    better = True
-            if not better:
-                break
-        return [int(c) for c in seq[idx[1:]]]
+        """``cells`` in the order of a short open tour from ``start`` over the grid distances."""
+        seq = [int(start)] + [int(c) for c in cells]
+        order = short_tour(self.fp.dist[np.ix_(seq, seq)])
+        return [seq[i] for i in order]
 
     # -- one run -----------------------------------------------------------------------------------------
     def simulate(self, start, reachable, phases, sweep, order_weight, bound=None):
@@ -255,3 +232,31 @@ class TetherPlanner(object):
             seq = [f[a] for f in frames]
             paths.append(seq[:last[a] + 1])
         return paths
+
+
+def short_tour(D):
+    """Indices 1..len(D)-1 in the order of a short open tour from index 0 over the distances ``D``: nearest
+    neighbour, then 2-opt (reversing a stretch when that shortens the tour) for a few passes."""
+    D = np.asarray(D, dtype=np.int64)
+    left = list(range(1, len(D)))
+    order, cur = [], 0
+    while left:
+        k = int(np.argmin(D[cur, left]))
+        cur = left.pop(k)
+        order.append(cur)
+    idx = np.array([0] + order, dtype=np.int64)
+    for _ in range(TOUR_PASSES):
+        better = False
+        for i in range(1, len(idx) - 1):
+            a, b = idx[i - 1], idx[i]
+            c, d = idx[i:], np.append(idx[i + 1:], -1)
+            # reversing idx[i..j]: edges (a, b) + (c_j, d_j) become (a, c_j) + (b, d_j); the open end costs 0
+            old = D[a, b] + np.where(d >= 0, D[c, np.maximum(d, 0)], 0)
+            new = D[a, c] + np.where(d >= 0, D[b, np.maximum(d, 0)], 0)
+            j = int(np.argmin(new - old))
+            if new[j] < old[j]:
+                idx[i:i + j + 1] = idx[i:i + j + 1][::-1].copy()
+                better = True
+        if not better:
+            break
+    return [int(i) for i in idx[1:]]
