@@ -2,27 +2,32 @@
 programming (a variant of the fleet planner, ``algorithm: fleet``; the ``tether-chain`` variants).
 
 With rule ``connected`` and 3 drones whose far viewpoints (hop level 3 from the station) need the two others as
-a chain, a plan wastes poses whenever a drone hovers or revisits before its last move. This planner builds the
-plan in the order the lower bound (:mod:`.bounds`) suggests:
+a chain, every index costs a pose per drone that moves again later. The lower bound (:mod:`.bounds`) says where
+the poses go: the relays must park for good early, one after the other, and the front then covers what the
+parked chain supports. This planner builds a plan in that order:
 
-1. **Parking cells.** c2 (hop 2) links the most far cells, c1 (hop 1) is linked to c2 and reaches the most far
-   cells within two links; a few such pairs are tried (:meth:`ChainPlanner.candidates`).
-2. **The front's route**: the far cells c1 cannot support first, then those c1 supports (through some hop-2
-   cell) but c2 does not, then those linked to c2; each group in the order of a short tour (nearest neighbour,
-   2-opt), walked along shortest grid paths, preferring cells not yet on the route.
-3. **The relays** (drone B at hop <= 2, drone C at hop 1, in the chain station - C - B - front) follow by
-   dynamic programming over (index, B's cell, C's cell, mode): mode 0 both move, 1 C parked for good, 2 both
-   parked. A backward pass computes, per index, the states from which the rest of the route can still be
-   supported (links at the poses and, for any timing of the moves, between both ends of every move), with C
-   parked by the time the front reaches the second group and B by the third. A forward pass then takes, at
-   every index, the feasible joint move of the relays with the most new viewpoints (a drone that hovers or
-   revisits before parking costs a pose; parking with viewpoints of its level left costs their clean-up).
-4. **Clean-up**: what is left is toured by the front with both relays parked, over moves that keep it linked
-   to the station or a parked relay at both ends.
+1. **Parking cells.** c2 (hop 2) links the most far cells, c1 (hop 1, linked to c2) reaches the most far cells
+   within two links (:meth:`ChainPlanner.candidates`).
+2. **The front's route** over the far cells in three groups: those c1 cannot support, then those it supports
+   (through some hop-2 cell) but c2 does not, then those linked to c2; each group in radial lanes (out and back
+   along rays from the station, the angle advancing one cell at a time, so that the relays' support moves
+   slowly), walked along shortest grid paths inside the region the parked relays support.
+3. **The relays** (B at hop <= 2, C at hop 1, the chain station - C - B - front) by dynamic programming over
+   (B's cell, C's cell): a forward pass inserts waits of the front where no relay positions reachable so far
+   support its next move; a backward pass computes per index and mode (0 both move, 1 C parked for good,
+   2 both parked) the states from which the rest of the route can be supported (links at the poses and, for
+   any timing of the moves, between both ends of every move), first to find the earliest indices from which C,
+   then B, could park, then again with those (plus a slack) as deadlines. A forward pass then takes, at every
+   index, the feasible joint move with the most new viewpoints for the relays; a relay parks once the indices
+   left exceed ``park_ratio`` x the viewpoints left at its levels, and B not while viewpoints the front could
+   not reach with both relays parked remain.
+4. **Clean-up**: what is left is toured by the front with both relays parked (a short tour over moves that
+   keep it linked, at both ends, to the station or a parked relay). Viewpoints it cannot reach so join the
+   front's route for a second sweep.
 
-The plan is kept only if the fleet planner's plan checker finds it valid. Work: O(T 81 |B| |C|) booleans for the
-backward pass (T the route's indices, |B| the cells of hop <= 2, |C| those of hop 1), refused beyond
-MAX_TABLE_BYTES; the rest is O(T V).
+The plan is kept only if the fleet planner's plan checker finds it valid. Work: O(T 81 |B| |C|) booleans per
+pass (T the route's indices, |B| the cells of hop <= 2, |C| those of hop 1); the feasible sets, 3 T |B| |C|
+booleans, are refused beyond MAX_TABLE_BYTES (the variant is then skipped); the rest is O(T V).
 """
 import math
 
@@ -38,7 +43,6 @@ MAX_WAITS = 6  # waits of the front inserted at one index at most
 CANDIDATES = 1  # (c1, c2) pairs tried (more cost about 1 s each on 1,000 viewpoints and did not help)
 NEW = 10.0  # worth of a relay's new viewpoint
 WASTE = 3.0  # a relay that hovers or revisits before it parks
-LOOKAHEAD = 8  # the front's next indices whose links draw B (0: any viewpoint left)
 PULL = 0.3  # per cell of a moving relay's distance to the nearest viewpoint left at its levels
 PARKING = 1000.0  # a relay parks when it should (see park_ratio), and not before unless nothing else is valid
 # (name, park_ratio: a relay parks once the indices left exceed this many times the viewpoints left at its
@@ -54,7 +58,6 @@ class ChainPlanner(object):
     def __init__(self, planner):
         self.fp = planner
         self.codes = sorted(set(planner.codes) | {STAY})
-        self.deadlines = False
         opposite = {code: MOVES.index((-MOVES[code][0], -MOVES[code][1])) for code in self.codes}
         self.back = [self.codes.index(opposite[code]) for code in self.codes]  # column of the reverse move
 
@@ -300,11 +303,6 @@ class ChainPlanner(object):
             must = left_B & ~self.after  # what the front cannot reach once both relays are parked
             if must.any():
                 left_B = must  # B is drawn to these first and does not park before
-            if not must.any() and LOOKAHEAD:
-                # drawn to the viewpoints it can image while the front is where it will be soon
-                soon = left_B & fp.link[route[k:k + LOOKAHEAD]].any(axis=0)
-                if soon.any():
-                    left_B = soon
             near_B = dist[:, left_B].min(axis=1) if left_B.any() else np.zeros(fp.V)
             near_C = dist[:, left_C].min(axis=1) if left_C.any() else np.zeros(fp.V)
             # a relay parks once the indices left exceed ``park_ratio`` x the viewpoints left at its levels

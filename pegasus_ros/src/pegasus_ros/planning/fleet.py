@@ -22,7 +22,8 @@ drone, which is linear in the fleet:
    (:meth:`FleetPlanner.parking_schedule`): relays parked for good one after the other where the drones left
    free reach the most, the viewpoints that need them elsewhere first; with at most MAX_TETHERED drones the
    schedule is also flown as tethered sweeps (:mod:`.tether`: each index decided jointly, the relays covering
-   viewpoints near the chain), tried first.
+   viewpoints near the chain), tried first; with 3 drones and rule connected the chain sweeps (:mod:`.chain`:
+   the front's route in radial lanes, its relays by dynamic programming, parked for good) before them.
 4. *Improvement*: waits and revisits are deleted (a drone's later poses move one index earlier) whenever the
    whole plan stays valid, checked with numpy over all indices at once.
 
@@ -66,9 +67,14 @@ def estimate_memory(V, n):
     temporaries): distances (int16) and link rows (bytes) V x V, a V x V boolean block for the hop trees and
     reach sets, a shortest-path block, the per-index goal costs n x V, the improvement pass' checks over
     (indices x n x n) with their temporaries; with the tethered sweeps (n <= MAX_TETHERED) a V x V int16 block
-    of distances to the support sets."""
+    of distances to the support sets, and with the chain sweeps (3 drones, :mod:`.chain`) their feasible sets
+    (at most MAX_TABLE_BYTES) and the clean-up's shortest paths (float64 distances and int32 predecessors per
+    stop and viewpoint)."""
     steps = 4 * V + 50
     tethered = 2 * V * V if n <= MAX_TETHERED else 0
+    if n == 3:
+        from .chain import MAX_TABLE_BYTES
+        tethered += min(MAX_TABLE_BYTES, 3 * steps * (V + 1) ** 2) + 12 * V * V
     return 4 * V * V + 8 * DISTANCE_BLOCK + 16 * n * V + 96 * steps * n * n + tethered
 
 
@@ -259,9 +265,10 @@ class FleetPlanner(object):
         return final[1]
 
     def variants(self, start, reachable, schedule):
-        """(name, run(deadline, bound) -> cell paths or None) of every variant tried, in order: the tethered sweeps
-        (:mod:`.tether`) for small fleets short of relays (first: their plans bound the others early), then the
-        greedy with each sweep and weighting, with the parking schedule too when there is one."""
+        """(name, run(deadline, bound) -> cell paths or None) of every variant tried, in order: the chain sweeps
+        (:mod:`.chain`, 3 drones, rule connected) and the tethered sweeps (:mod:`.tether`) for small fleets short
+        of relays (first: their plans bound the others early), then the greedy with each sweep and weighting, with
+        the parking schedule too when there is one."""
         out = []
         if schedule and self.n == 3 and self.rule.mode == 'connected':
             from .chain import CHAIN_VARIANTS, ChainPlanner
