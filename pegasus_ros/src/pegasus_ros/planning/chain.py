@@ -39,7 +39,7 @@ from .model import MOVES, STAY
 from .tether import short_tour
 
 MAX_TABLE_BYTES = 48 * 1024 * 1024  # the backward pass' feasible sets (3 modes x T x |B| x |C| booleans)
-MAX_WAITS = 6  # waits of the front inserted at one index at most
+MAX_WAITS = 6  # waits of the front inserted before one of its moves at most (a quarter of the route in all)
 CANDIDATES = 1  # (c1, c2) pairs tried (more cost about 1 s each on 1,000 viewpoints and did not help)
 NEW = 10.0  # worth of a relay's new viewpoint
 WASTE = 3.0  # a relay that hovers or revisits before it parks
@@ -192,7 +192,8 @@ class ChainPlanner(object):
 
     def repair(self, route, b0, c0, level):
         """The route with waits of the front inserted where no relay positions reachable from (b0, c0) support
-        its next move (forward reachability over (B's cell, C's cell)); None beyond MAX_WAITS at one index."""
+        its next move (forward reachability over (B's cell, C's cell)); None beyond MAX_WAITS before one move
+        or a quarter of the route in all."""
         fp = self.fp
         B, C, moveB, moveC, LBC = self._tables(level)
         nb, nc = len(B), len(C)
@@ -207,7 +208,8 @@ class ChainPlanner(object):
         if not F.any():
             return None
         route = list(route)
-        k, waits = 0, 0
+        k, waits, total = 0, 0, 0
+        limit = len(route) // 4 + MAX_WAITS  # waits in all at most
         while k < len(route) - 1:
             a, a1 = route[k], route[k + 1]
             G = F & linkB[a1][:, None]
@@ -221,10 +223,13 @@ class ChainPlanner(object):
             if a1 in posC:
                 nxt[:, posC[a1]] = False
             if nxt.any():
-                F, k, waits = nxt, k + 1, 0
+                F, k = nxt, k + 1
+                if a1 != a:
+                    waits = 0  # the front moved on: its waits for this move are over
                 continue
             waits += 1
-            if waits > MAX_WAITS:
+            total += 1
+            if waits > MAX_WAITS or total > limit:
                 return None
             route.insert(k + 1, a)
         return route

@@ -1,0 +1,80 @@
+"""The chain sweeps of the fleet planner (planning/chain.py) for 3 drones short of relays (no roscore): the
+front's route first, the two relays by dynamic programming, parked for good. The 3 x 1,000 figures come from
+benchmarks/planner_benchmark.py."""
+from pegasus_ros.planning import PlannerConfig, chain, check_plan, plan_coverage
+from pegasus_ros.planning.bounds import relay_lower_bound
+from pegasus_ros.planning.fleet import FleetPlanner
+from pegasus_ros.planning.geometry import generate_viewpoints
+from pegasus_ros.planning.model import CoverageProblem
+from pegasus_ros.planning.planner import start_cells
+
+SQUARE = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)]
+
+
+def config(**params):
+    # every drone at one height (altitude_step 0), as test_planner_tether.py: mesh 40 m at 30 m on 100 x 100 m,
+    # 45 of the 77 reachable viewpoints 3 hops out
+    params.setdefault('altitude_step', 0)
+    return PlannerConfig(agents=['uav0', 'uav1', 'uav2'], mesh_distance=40, agents_hover_height=30,
+                         algorithm='fleet', **params).validated()
+
+
+def assert_complete_and_valid(result, cfg):
+    assert check_plan(result.paths, cfg, grid_size=result.grid_size, viewpoints=result.viewpoints) == []
+    assert result.stats['covered'] == result.stats['reachable']
+    assert set(result.uncovered) == set(result.unreachable)
+
+
+def test_chain_sweep_parks_both_relays_and_beats_the_tethered_sweep():
+    cfg = config()
+    result = plan_coverage(SQUARE, cfg)
+    assert_complete_and_valid(result, cfg)
+    assert result.stats['reachable'] == 77
+    assert result.stats['variant'].startswith('tether-chain')
+    # the relays park for good: both paths end well before the front's
+    front = max(result.stats['path_sizes'])
+    assert sorted(result.stats['path_sizes'])[1] < 0.7 * front
+    # 123 poses planned (the tethered sweep alone: 155); the relay bound is 83
+    assert 83 <= result.stats['total_poses'] <= 1.6 * 77
+
+
+def test_chain_sweep_alone_is_valid_and_covers_every_reachable_viewpoint():
+    cfg = config(transition_check='any_timing')
+    problem = CoverageProblem(generate_viewpoints(SQUARE, cfg.grid_size, max_cells=cfg.max_cells), cfg)
+    start = start_cells(problem, [])
+    reachable = problem.reachable_cells()
+    planner = FleetPlanner(problem, cfg)
+    planner.dist = planner._distances(reachable)
+    planner.base_tree = planner.hop_tree(reachable)
+    level = planner.base_tree[0]
+    sweeps = chain.ChainPlanner(planner)
+    (c1, c2), = sweeps.candidates(level)
+    assert level[c1] == 1 and level[c2] == 2 and problem.link[c1, c2]
+    for _label, park_ratio, slack in chain.CHAIN_VARIANTS:
+        paths = sweeps.simulate(start, reachable, level, c1, c2, park_ratio, slack)
+        assert paths is not None
+        assert set(c for p in paths for c in p) >= set(int(c) for c in reachable.nonzero()[0])
+        assert [p[0] for p in paths] == list(start)
+        poses = {agent: [tuple(problem.xy[c]) + (30.0,) for c in p] for agent, p in zip(cfg.agents, paths)}
+        assert check_plan(poses, cfg, grid_size=cfg.grid_size, viewpoints=problem.xy) == []
+        bound = relay_lower_bound(problem, start, reachable)['bound']
+        assert bound <= sum(len(p) for p in paths) <= 1.7 * int(reachable.sum())
+
+
+def test_chain_sweep_over_its_table_bound_is_skipped(monkeypatch):
+    # feasible sets larger than MAX_TABLE_BYTES are refused up front: the variant is skipped, the other variants
+    # still plan (the tethered sweep's 155 poses)
+    monkeypatch.setattr(chain, 'MAX_TABLE_BYTES', 1000)
+    cfg = config()
+    result = plan_coverage(SQUARE, cfg)
+    assert_complete_and_valid(result, cfg)
+    assert not result.stats['variant'].startswith('tether-chain')
+    assert result.stats['total_poses'] > 1.6 * 77
+
+
+def test_chain_sweep_only_for_rule_connected():
+    # its chain station - C - B - front is the rule connected's; pairwise needs every two drones linked
+    cfg = config(mesh_constraint='pairwise')
+    result = plan_coverage(SQUARE, cfg)
+    assert_complete_and_valid(result, cfg)
+    assert 'chain' not in result.stats['variant']
