@@ -57,6 +57,7 @@ class ChainPlanner(object):
 
     def __init__(self, planner):
         self.fp = planner
+        self.routes = {}  # (start, groups, regions) -> the front's route and the earliest parking indices
         self.codes = sorted(set(planner.codes) | {STAY})
         opposite = {code: MOVES.index((-MOVES[code][0], -MOVES[code][1])) for code in self.codes}
         self.back = [self.codes.index(opposite[code]) for code in self.codes]  # column of the reverse move
@@ -444,6 +445,23 @@ class ChainPlanner(object):
             groups[0] |= left & ~regions[1]
         return None if best is None else best[1]
 
+    def _route_and_parking(self, a0, b0, c0, groups, regions, level):
+        """(the front's route with its waits, the earliest indices from which C, then B, can park for good) or
+        None."""
+        route, _firsts = self.route(a0, groups, regions)
+        if route is None:
+            return None
+        route = self.repair(route, b0, c0, level)
+        if route is None:
+            return None
+        S = self.backward(route, 0, len(route), level)  # modes 1 and 2 only
+        if S is None:
+            return None
+        T = len(route) - 1
+        kC = min([k for k in range(T + 1) if S[1, k].any()] or [T])
+        kB = min([k for k in range(T + 1) if S[2, k].any()] or [T])
+        return route, kC, kB
+
     def _sweep(self, start, reachable, level, groups, regions, park_ratio, slack):
         """(paths, viewpoints left) of one sweep over the front's ``groups``, or None."""
         n = len(start)
@@ -453,20 +471,13 @@ class ChainPlanner(object):
         dist = self.fp.dist
         front = min(range(n), key=lambda a: (int(dist[start[a], first].min()), a))
         rb, rc = [a for a in range(n) if a != front]
-        route, _firsts = self.route(start[front], groups, regions)
-        if route is None:
+        key = (tuple(int(c) for c in start), b''.join(g.tobytes() for g in list(groups) + list(regions)))
+        if key not in self.routes:  # the same for every variant: computed once
+            self.routes[key] = self._route_and_parking(start[front], start[rb], start[rc], groups, regions, level)
+        if self.routes[key] is None:
             return None
-        route = self.repair(route, start[rb], start[rc], level)
-        if route is None:
-            return None
-        # the earliest indices from which C, then B, can park for good (modes 1 and 2 only), then those plus the
-        # variant's slack as the deadlines of the full pass
-        S = self.backward(route, 0, len(route), level)
-        if S is None:
-            return None
-        T = len(route) - 1
-        kC = min([k for k in range(T + 1) if S[1, k].any()] or [T]) + slack
-        kB = min([k for k in range(T + 1) if S[2, k].any()] or [T]) + slack
+        route, kC, kB = self.routes[key]
+        kC, kB = kC + slack, kB + slack
         S = self.backward(route, kC, kB, level)
         todo = reachable.copy()
         todo[route] = False  # the front's cells are its own: a relay there would image nothing new
