@@ -189,6 +189,14 @@ class ChainPlanner(object):
         moveC = np.array([[posC[fp.nb[c, code]] for code in self.codes] for c in C], dtype=np.int64).reshape(nc, -1)
         LBC = np.zeros((nb + 1, nc + 1), dtype=bool)
         LBC[:nb, :nc] = fp.link[np.ix_(B, C)]
+        # C's moves as a matrix (symmetric: the move codes come in opposite pairs), so that "some move of C"
+        # is one product: any(W[b, c'] for c' a move of c) = (W @ nearC)[b, c] > 0
+        nearC = np.zeros((nc, nc), dtype=np.float32)
+        rows = np.repeat(np.arange(nc), moveC.shape[1])
+        cols = moveC.reshape(-1)
+        keep = cols < nc
+        nearC[rows[keep], cols[keep]] = 1.0
+        self.nearC = nearC
         return B, C, moveB, moveC, LBC
 
     def repair(self, route, b0, c0, level):
@@ -215,11 +223,11 @@ class ChainPlanner(object):
             a, a1 = route[k], route[k + 1]
             G = F & linkB[a1][:, None]
             nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
+            nearC = self.nearC
             for db in range(len(self.codes)):
                 prev = moveB[:, self.back[db]]
-                X = G[prev] & LBC[:nb]  # (B's new cell, C's old cell)
-                for dc in range(len(self.codes)):
-                    nxt[:nb, :nc] |= X[:, moveC[:, self.back[dc]]] & LBC[prev][:, :nc]
+                X = (G[prev] & LBC[:nb])[:, :nc]  # (B's new cell, C's old cell)
+                nxt[:nb, :nc] |= ((X.astype(np.float32) @ nearC) > 0) & LBC[prev][:, :nc]
             nxt &= (linkB[a1] & linkB[a])[:, None] & LBC
             if a1 in posC:
                 nxt[:, posC[a1]] = False
@@ -253,7 +261,6 @@ class ChainPlanner(object):
         hit = np.nonzero(C[None, :] == route[:, None])
         notA[hit[0], hit[1]] = False
         S = np.zeros((3, T + 1, nb + 1, nc + 1), dtype=bool)
-        LBCc = [LBC[:nb][:, moveC[:, dc]] for dc in range(moveC.shape[1])]  # B's cell linked to C's new cell
         for k in range(T, -1, -1):
             valid = LA[k][:, None] & LBC & notA[k][None, :]
             if k == T:
@@ -272,11 +279,8 @@ class ChainPlanner(object):
                     one[:nb] |= gate & reach1[b1]
                     if k >= kC:
                         continue  # mode 0 is over: C is parked
-                    inner = np.zeros((nb, nc), dtype=bool)
-                    rows = reach0[b1]
-                    for dc in range(moveC.shape[1]):
-                        inner |= LBCc[dc] & rows[:, moveC[:, dc]]
-                    zero[:nb, :nc] |= gate[:, :nc] & inner
+                    W = (LBC[:nb, :nc] & reach0[b1][:, :nc]).astype(np.float32)  # (B's old cell, C's new cell)
+                    zero[:nb, :nc] |= gate[:, :nc] & ((W @ self.nearC) > 0)
                 S[1, k] = keep & one & (k < kB)
                 S[0, k] = keep & zero & (k < kC)
         return S
