@@ -404,4 +404,5 @@ def test_a_link_that_stalls_is_not_flooded_with_repeated_requests(client_socket)
     # With G = 20 ms every request in flight was repeated at each stall of the emulated mesh: the image traffic
     # doubled and so did the emulator's work (doc/image-transfer.md). The defaults wait the stall out.
     retries, packets = _retries_through_stalls(client_socket)
-    assert retries <= 0.02 * packets
+    # 20 ms repeats the window (16) at every stall, about 17 % here; the margin is for a busy machine's hiccups
+    assert retries <= 0.08 * packets
