@@ -35,6 +35,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
+from .fleet import paths_from_frames, swaps_or_crosses
 from .model import MOVES, STAY
 from .tether import short_tour
 
@@ -330,7 +331,7 @@ class ChainPlanner(object):
                     cb, cc = int(B[b1]), int(C[c1])
                     if a0 == a1 and db == stay and dc == stay:
                         continue  # someone moves at every index
-                    if cb == cc or not self._no_conflict((a0, int(B[b]), int(C[c])), (a1, cb, cc)):
+                    if cb == cc or swaps_or_crosses(self.fp.cross, (a0, int(B[b]), int(C[c])), (a1, cb, cc)):
                         continue
                     for m in range(mode, 3):
                         if not S[m, k + 1, b1, c1]:
@@ -360,23 +361,6 @@ class ChainPlanner(object):
             cs.append(int(C[c]))
             todo[[bs[-1], cs[-1]]] = False
         return bs, cs
-
-    def _no_conflict(self, P, Q):
-        """No swap and no crossing of diagonal moves between the three drones' moves P -> Q."""
-        cross = self.fp.cross
-        n = len(P)
-        for a in range(n):
-            if P[a] == Q[a]:
-                continue
-            for b in range(n):
-                if b == a:
-                    continue
-                if Q[a] == P[b] and Q[b] == P[a]:
-                    return False
-                pair = cross.get((P[a], Q[a]))
-                if pair is not None and ((P[b], Q[b]) == pair or (P[b], Q[b]) == pair[::-1]):
-                    return False
-        return True
 
     # -- clean-up and the whole run ----------------------------------------------------------------------
     def clean_up(self, path, fixed, todo):
@@ -497,14 +481,5 @@ class ChainPlanner(object):
         todo[tail] = False
         paths = [None] * n
         paths[front] = tail
-        paths[rb] = bs[:_last_move(bs) + 1]
-        paths[rc] = cs[:_last_move(cs) + 1]
+        paths[rb], paths[rc] = paths_from_frames(list(zip(bs, cs)))
         return paths, todo
-
-
-def _last_move(cells):
-    last = 0
-    for k in range(1, len(cells)):
-        if cells[k] != cells[k - 1]:
-            last = k
-    return last

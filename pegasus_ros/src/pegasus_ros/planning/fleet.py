@@ -736,21 +736,29 @@ def _step_ok(planner, pad, lengths, k):
     n = len(Q)
     if not any(P[a] != Q[a] for a in range(n) if lengths[a] > k) and any(lengths[a] > k for a in range(n)):
         return False
+    if swaps_or_crosses(planner.cross, P, Q):
+        return False
+    return planner.joint_ok(P, Q)
+
+
+def swaps_or_crosses(cross, P, Q):
+    """Whether two of the moves P[a] -> Q[a] (P distinct cells) swap cells or cross diagonally (``cross``: the
+    planner's {diagonal move: the move crossing it})."""
     start_of = {c: a for a, c in enumerate(P)}
-    for a in range(n):
+    for a in range(len(P)):
         p, q = P[a], Q[a]
         if p == q:
             continue
         b = start_of.get(q)
         if b is not None and Q[b] == p:
-            return False
-        pair = planner.cross.get((p, q))
+            return True
+        pair = cross.get((p, q))
         if pair is not None:
             for x, y in (pair, pair[::-1]):
                 b = start_of.get(x)
                 if b is not None and Q[b] == y:
-                    return False
-    return planner.joint_ok(P, Q)
+                    return True
+    return False
 
 
 def improve(planner, paths, deadline=None):
