@@ -157,11 +157,15 @@ def run(polygon, params, algorithm, repeat=1):
 
 def lower_bound(polygon, params, stats):
     """The relay lower bound on poses (planning/bounds.py), computed in this process (not timed), on the link
-    model of the plan kept (``stats['altitude_model']``: one height, or the stagger margin)."""
-    if stats.get('altitude_model', '').startswith('one height'):
+    model of the plan kept (``stats['altitude_model']``: one height, per-drone station links or the stagger
+    margin; with per-drone links the bound's hop levels take the lowest drone's station links for every drone, a
+    relaxation, so it stays a lower bound)."""
+    model = stats.get('altitude_model', '')
+    if model.startswith('one height'):
         params = dict(params, altitude_step=0)
     config = PlannerConfig(**dict(SIMULATION, **params)).validated()
-    problem = CoverageProblem(generate_viewpoints(polygon, config.grid_size, max_cells=config.max_cells), config)
+    problem = CoverageProblem(generate_viewpoints(polygon, config.grid_size, max_cells=config.max_cells), config,
+                              per_drone_station=model == 'per-drone station links')
     return relay_lower_bound(problem, start_cells(problem, []), problem.reachable_cells())['bound']
 
 

@@ -226,7 +226,7 @@ def test_the_cell_tables_are_a_safe_margin_for_staggered_drones():
     grid = generate_viewpoints([(0, 0), (80, 0), (80, 80), (0, 80)], 10)
     problem = CoverageProblem(grid, cfg)
     rule = MeshRule(cfg)
-    assert problem.station_height == 34.0 and problem.agent_range == pytest.approx(39.8, abs=0.01)
+    assert list(problem.station_heights) == [34.0] * 3 and problem.agent_range == pytest.approx(39.8, abs=0.01)
     rng = random.Random(3)
     outcomes = set()
     for _ in range(400):
@@ -240,7 +240,7 @@ def test_the_cell_tables_are_a_safe_margin_for_staggered_drones():
     assert outcomes == {True, False}
     # altitude_step 0: the tables of one height (the thesis' and the original's model)
     flat = CoverageProblem(grid, config(agents=['a', 'b', 'c'], mesh_distance=40))
-    assert (flat.station_height, flat.agent_range) == (30.0, 40.0)
+    assert (list(flat.station_heights), flat.agent_range) == ([30.0] * 3, 40.0)
     assert flat.link.sum() > problem.link.sum() and flat.station_ok.sum() > problem.station_ok.sum()
 
 
@@ -256,9 +256,12 @@ def test_a_plan_at_one_height_breaks_in_flight_and_a_staggered_plan_does_not(alg
     assert any('mesh' in p for p in check_plan(flat_plan.paths, flown))
     plan = plan_coverage(square, flown)
     assert check_plan(plan.paths, flown, grid_size=plan.grid_size, viewpoints=plan.viewpoints) == []
-    assert plan.stats['altitude_model'] == 'stagger margin'
+    assert plan.stats['altitude_model'] == 'per-drone station links'
     assert any('breaks the mesh rule' in note for note in plan.notes)
     assert plan.stats['covered'] == plan.stats['reachable'] or algorithm == 'thesis'
+    # the margin (every station link from the highest drone, 34 m) reaches fewer viewpoints than the plan covers
+    margin = CoverageProblem(generate_viewpoints(square, plan.grid_size), flown).reachable_cells().sum()
+    assert plan.stats['covered'] > margin or algorithm == 'thesis'
 
 
 def test_a_plan_at_one_height_that_holds_staggered_is_kept():
@@ -278,14 +281,63 @@ def test_one_drone_plans_the_same_with_and_without_a_stagger():
     assert plan_coverage(square, config(**base)).paths == plan_coverage(square, config(altitude_step=5, **base)).paths
 
 
-def test_a_fleet_whose_highest_drone_cannot_reach_the_station_keeps_the_one_height_plan_with_a_warning():
+def test_per_drone_station_links_hold_for_the_drone_on_each_cell_and_accept_what_the_margin_refuses():
+    cfg = config(agents=['a', 'b', 'c'], mesh_distance=40, altitude_step=2)
+    grid = generate_viewpoints([(0, 0), (80, 0), (80, 80), (0, 80)], 10)
+    own = CoverageProblem(grid, cfg, per_drone_station=True)
+    margin = CoverageProblem(grid, cfg)
+    rule = MeshRule(cfg)
+    assert list(own.station_heights) == [30.0, 32.0, 34.0]
+    assert (own.station_ok == own.station_by_agent[:, 0]).all()  # the lowest drone's: the union
+    assert (own.station_by_agent[:, 2] == margin.station_ok).all()
+    rng = random.Random(5)
+    accepted_only_by_own = 0
+    for _ in range(600):
+        cells = rng.sample(range(own.V), 3)
+        points = [tuple(own.xy[c]) + (rule.flight_height(k),) for k, c in enumerate(cells)]
+        ok = own.mesh_ok(cells)
+        assert ok == bool(own.steps_ok([cells], [cells])[0])
+        if ok:  # drone k on cells[k]: the rule holds at the flown heights
+            assert rule.violation(points) is None
+        if margin.mesh_ok(cells):
+            assert ok  # the margin's links are a subset
+        elif ok:
+            accepted_only_by_own += 1
+    assert accepted_only_by_own > 0
+    # the same cells with the drones swapped: drone 2 (34 m) cannot be the station's relay at 24 m out
+    near, mid, far = (int(np.argmin(np.hypot(own.xy[:, 0] - x, own.xy[:, 1] - 5))) for x in (25, 55, 75))
+    assert own.xy[near].tolist() == [25.0, 5.0] and own.xy[far].tolist() == [75.0, 5.0]
+    assert own.station_by_agent[near, 0] and not own.station_by_agent[near, 2]
+    assert own.mesh_ok((near, mid, far)) and not own.mesh_ok((far, mid, near))
+
+
+def test_a_fleet_whose_highest_drone_cannot_reach_the_station_plans_with_per_drone_station_links():
     # 10 drones from 30 m, 2 m apart: the highest at 48 m, beyond the 40 m range of the station even straight
-    # above it, so the stagger margin (every station link from the highest drone) finds no start
+    # above it, so the stagger margin (every station link from the highest drone) finds no start; with each
+    # drone's own station links the low drones relay for the others
     agents = ['uav%d' % i for i in range(10)]
     config = PlannerConfig(agents=agents, agents_hover_height=30.0, mesh_distance=40.0)
-    result = plan_coverage([(0, 0), (60, 0), (60, 50), (0, 50)], config)
-    one_height = plan_coverage([(0, 0), (60, 0), (60, 50), (0, 50)],
-                               dataclasses.replace(config, altitude_step=0.0))
+    rectangle = [(0, 0), (60, 0), (60, 50), (0, 50)]
+    one_height = plan_coverage(rectangle, dataclasses.replace(config, altitude_step=0.0))
+    assert any(': mesh' in p for p in check_plan(one_height.paths, config))
+    result = plan_coverage(rectangle, config)
+    assert result.stats['altitude_model'] == 'per-drone station links'
+    assert check_plan(result.paths, config, grid_size=result.grid_size, viewpoints=result.viewpoints) == []
+    assert result.stats['covered'] == result.stats['reachable'] == one_height.stats['covered']
+    assert any('planned again with per-drone station links' in note for note in result.notes)
+    with pytest.raises(PlanningError):
+        plan_coverage(rectangle, dataclasses.replace(config, algorithm='fleet', altitude_step=0.0,
+                                                     agents_hover_height=48.0))  # the margin's heights
+
+
+def test_a_fleet_that_no_staggered_plan_holds_for_keeps_the_one_height_plan_with_a_warning():
+    # 2 drones, 36 m apart on the grid, mesh 40: linked at one height; 20 m apart in height their horizontal
+    # range is 34.6 m and the upper one (50 m) cannot reach the station, so no start holds staggered
+    config = PlannerConfig(agents=['uav0', 'uav1'], agents_hover_height=30.0, mesh_distance=40.0,
+                           altitude_step=20.0, grid_size=36.0)
+    strip = [(0, 0), (110, 0), (110, 20), (0, 20)]
+    result = plan_coverage(strip, config)
+    one_height = plan_coverage(strip, dataclasses.replace(config, altitude_step=0.0))
     assert result.paths == one_height.paths
     assert result.stats['altitude_model'] == 'one height, breaks staggered'
     broken = [p for p in check_plan(result.paths, config) if ': mesh' in p]
@@ -293,4 +345,5 @@ def test_a_fleet_whose_highest_drone_cannot_reach_the_station_keeps_the_one_heig
     warning = result.stats['warnings'][-1]
     assert warning.startswith('the plan breaks the mesh rule at %d indices' % len(set(
         p.split(':')[0] for p in broken)))
+    assert 'per-drone station links: ' in warning and 'stagger margin: ' in warning
     assert 'lower altitude_step or agents_hover_height, or fly fewer drones' in warning

@@ -59,6 +59,7 @@ class ChainPlanner(object):
     def __init__(self, planner):
         self.fp = planner
         self.routes = {}  # (start, groups, regions) -> the front's route and the earliest parking indices
+        self.tables = {}  # hop levels -> _build_tables
         self.codes = sorted(set(planner.codes) | {STAY})
         opposite = {code: MOVES.index((-MOVES[code][0], -MOVES[code][1])) for code in self.codes}
         self.back = [self.codes.index(opposite[code]) for code in self.codes]  # column of the reverse move
@@ -178,6 +179,14 @@ class ChainPlanner(object):
 
     # -- the relays -------------------------------------------------------------------------------------
     def _tables(self, level):
+        """(B's cells, C's cells, their move tables as positions, B-C links), computed once per hop-level table."""
+        key = level.tobytes()
+        if key not in self.tables:
+            self.tables[key] = self._build_tables(level)
+        B, C, moveB, moveC, LBC, self.nearC = self.tables[key]
+        return B, C, moveB, moveC, LBC
+
+    def _build_tables(self, level):
         fp = self.fp
         B = np.nonzero((level == 1) | (level == 2))[0]
         C = np.nonzero(level == 1)[0]
@@ -197,8 +206,7 @@ class ChainPlanner(object):
         cols = moveC.reshape(-1)
         keep = cols < nc
         nearC[rows[keep], cols[keep]] = 1.0
-        self.nearC = nearC
-        return B, C, moveB, moveC, LBC
+        return B, C, moveB, moveC, LBC, nearC
 
     def repair(self, route, b0, c0, level):
         """The route with waits of the front inserted where no relay positions reachable from (b0, c0) support

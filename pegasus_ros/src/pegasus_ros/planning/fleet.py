@@ -100,8 +100,8 @@ class FleetPlanner(object):
         self.dist = None  # grid distances over the reachable viewpoints, computed by plan()
         self.link = problem.link
         self.link_rows = [row.tobytes() for row in problem.link.view(np.uint8)]
-        self.station = problem.station_ok
-        self.station_b = problem.station_ok.tobytes()
+        self.station = problem.station_ok  # any drone's (the trees' and hop levels' table)
+        self.station_rows = [problem.station_by_agent[:, a].tobytes() for a in range(problem.station_by_agent.shape[1])]
         index = problem.grid.index_of
         self.cross = {}
         for c, (i, j) in enumerate(problem.cells):
@@ -148,11 +148,12 @@ class FleetPlanner(object):
         rows = [self._row(a, Q[a], P, Q) for a in range(len(Q))]
         return self._holds([r[0] for r in rows], [r[1] for r in rows])
 
-    def _station_point(self, m):
+    def _station_point(self, m, a):
+        """Station link of drone a at the point m."""
         sx, sy = self.rule.station
         d2 = (m[0] - sx) ** 2 + (m[1] - sy) ** 2
         if not self.rule.ground:
-            d2 += self.problem.station_height ** 2
+            d2 += self.problem.station_heights[a] ** 2
         if self.rule.mode == 'original':
             return d2 < self.rule.range ** 2
         return d2 <= self.station_range2
@@ -171,7 +172,7 @@ class FleetPlanner(object):
         """(bit mask of the drones linked to drone a during its move P[a] -> qa, the others moving P -> Q,
         station link of a)."""
         L = self.link_rows
-        st = self.station_b
+        st = self.station_rows[a]
         model = self.transition
         pa = P[a]
         La, Lp = L[qa], L[pa]
@@ -196,7 +197,7 @@ class FleetPlanner(object):
             if (diag_a or diag_b) and (ma[0] - mb[0]) ** 2 + (ma[1] - mb[1]) ** 2 > self.range2:
                 continue
             mask |= 1 << b
-        station = bool(st[qa] and st[pa]) and (not diag_a or self._station_point(ma))
+        station = bool(st[qa] and st[pa]) and (not diag_a or self._station_point(ma, a))
         return mask, station
 
     def _holds(self, masks, station):

@@ -114,8 +114,10 @@ class LockstepPlanner(object):
         return np.minimum(hops, self.n)
 
     # -- constraint checks on many joint steps at once -------------------------------------------------------
-    def _mesh_ok(self, targets):
-        s = self.station_ok[targets]
+    def _mesh_ok(self, targets, by_drone=True):
+        """The mesh rule on the (K, n) cell array ``targets``: column a is drone a's cell (``by_drone``), else the
+        columns are cells without drones (any drone's station links: optimistic)."""
+        s = self.problem.agent_station(targets) if by_drone else self.station_ok[targets]
         mode = self.problem.rule.mode
         if mode == 'original':
             return s.any(axis=1)
@@ -253,11 +255,11 @@ class LockstepPlanner(object):
         if active == 0:
             reach = np.zeros(V, dtype=bool)
         elif active == 1 and mode != 'connected':
-            # exact: the one free agent at each cell, the others where they hover
+            # the one free agent at each cell, the others where they hover (any drone's station links)
             configs = np.empty((V, len(fixed) + 1), dtype=np.int64)
             configs[:, :len(fixed)] = fixed
             configs[:, len(fixed)] = np.arange(V)
-            reach = self._mesh_ok(configs)
+            reach = self._mesh_ok(configs, by_drone=False)
         elif mode == 'original':
             reach = np.ones(V, dtype=bool) if (active >= 2 or station[fixed].any()) else station.copy()
         elif mode == 'pairwise':

@@ -12,10 +12,14 @@ Mesh rules (``mesh_constraint``), with d the mesh range:
 - ``original``: some agent strictly closer than d to the station (the original code with several agents).
 
 Altitude stagger (``altitude_step``, pegasus_controller's): agent i flies at agents_hover_height +
-altitude_step * i. ``check_plan`` checks every agent at its own height. The planners' link tables are per cell,
-not per drone, so they use a conservative margin valid for any assignment of drones to cells: a station link
-from the highest drone's height, a drone-drone link within the horizontal range sqrt(d^2 - ((n - 1) step)^2)
-(the largest height difference between two of n drones). altitude_step 0: every drone at one height.
+altitude_step * i. ``check_plan`` checks every agent at its own height. The planners' drone-drone link table is
+per cell, not per pair of drones, so it uses a margin valid for any assignment of drones to cells: a link within
+the horizontal range sqrt(d^2 - ((n - 1) step)^2) (the largest height difference between two of n drones).
+Station links (``station_by_agent``, V x n) are either from the highest drone's height for every drone (the
+margin, ``per_drone_station`` False) or from each drone's own height (True); ``station_ok``, the cell table the
+planners' trees, hop levels and reachability read, is then the union (the lowest drone's), an optimistic
+superset, and the checks of joint steps (``steps_ok``, ``mesh_ok``) take each drone's own column.
+altitude_step 0: every drone at one height.
 
 Between two lockstep indices the drones fly straight from their k-th to their (k+1)-th pose. Whether the rule
 must also hold on the way (``transition_check``):
@@ -162,7 +166,7 @@ class MeshRule(object):
 class CoverageProblem(object):
     """Viewpoint cells of a grid with the move table and the mesh links precomputed."""
 
-    def __init__(self, grid, config):
+    def __init__(self, grid, config, per_drone_station=False):
         self.grid = grid
         self.config = config
         self.n_agents = len(config.agents)
@@ -175,11 +179,21 @@ class CoverageProblem(object):
         # neighbour[c][code]: the cell reached from c with a move code, or -1
         self.neighbour = [[index.get((i + di, j + dj), -1) for di, dj in MOVES] for i, j in self.cells]
         self.neighbour_array = np.array(self.neighbour, dtype=np.int64).reshape(-1, 9)
-        # the altitude stagger, conservatively for any drone on any cell (module docstring)
-        self.station_height = self.rule.top_height(self.n_agents)
+        # the altitude stagger (module docstring): drone-drone links for any two drones on any cells, station
+        # links from the highest drone's height or from each drone's own
+        n = max(1, self.n_agents)
         self.agent_range = self.rule.planning_range(self.n_agents)
-        self.station_ok = np.array([self.rule.station_link(x, y, self.station_height) for x, y in self.xy],
-                                   dtype=bool)
+        self.per_drone_station = bool(per_drone_station) and self.rule.altitude_step > 0 and n > 1
+        if self.per_drone_station:
+            self.station_heights = np.array([self.rule.flight_height(a) for a in range(n)], dtype=float)
+        else:
+            self.station_heights = np.full(n, self.rule.top_height(self.n_agents), dtype=float)
+        columns = {}
+        for h in self.station_heights:
+            if h not in columns:
+                columns[h] = np.array([self.rule.station_link(x, y, h) for x, y in self.xy], dtype=bool)
+        self.station_by_agent = np.stack([columns[h] for h in self.station_heights], axis=1).reshape(self.V, n)
+        self.station_ok = self.station_by_agent.any(axis=1)
         # V x V booleans, computed in row blocks so that no V x V float array is ever allocated
         self.link = np.zeros((self.V, self.V), dtype=bool)
         block = max(1, LINK_BLOCK // max(1, self.V))
@@ -197,13 +211,13 @@ class CoverageProblem(object):
         with ``transition_check`` any_timing or synchronous, on the way (the planners' check)?"""
         P = np.asarray(P, dtype=np.int64)
         Q = np.asarray(Q, dtype=np.int64)
-        link, station = self.link, self.station_ok
+        link = self.link
         A = link[Q[:, :, None], Q[:, None, :]]
-        s = station[Q]
+        s = self.agent_station(Q)
         model = self.transition
         if model in ('any_timing', 'synchronous'):
             A = A & link[P[:, :, None], P[:, None, :]]
-            s = s & station[P]
+            s = s & self.agent_station(P)
         if model == 'any_timing':
             # a drone may move into the cell another one leaves: distance 0 there is in range
             PQ = link[P[:, :, None], Q[:, None, :]] | (P[:, :, None] == Q[:, None, :])
@@ -219,11 +233,17 @@ class CoverageProblem(object):
                 s = s & self._station_array(M)
         return self._rule_array(s, A)
 
+    def agent_station(self, Q):
+        """Station links of the (K, n) cell array ``Q`` whose column a is drone a's cell."""
+        Q = np.asarray(Q, dtype=np.int64)
+        return self.station_by_agent[Q, np.arange(Q.shape[-1])]
+
     def _station_array(self, M):
+        """Station links of the (K, n, 2) points ``M``, drone a (column a) at its station height."""
         sx, sy = self.rule.station
         d2 = (M[..., 0] - sx) ** 2 + (M[..., 1] - sy) ** 2
         if not self.rule.ground:
-            d2 = d2 + self.station_height ** 2
+            d2 = d2 + self.station_heights[:M.shape[-2]] ** 2
         if self.rule.mode == 'original':
             return d2 < self.rule.range ** 2
         return d2 <= (self.rule.range + EPS) ** 2
@@ -246,13 +266,14 @@ class CoverageProblem(object):
 
     # -- the mesh rule on cell indices -------------------------------------------------------------------
     def mesh_ok(self, positions):
+        """The mesh rule with drone a (its place in ``positions``) on cell positions[a]."""
         mode = self.rule.mode
-        station_ok = self.station_ok
+        linked = [bool(self.station_by_agent[p, a]) for a, p in enumerate(positions)]
         if mode == 'original':
-            return any(station_ok[p] for p in positions)
+            return any(linked)
         link = self.link
         if mode == 'pairwise':
-            if not any(station_ok[p] for p in positions):
+            if not any(linked):
                 return False
             n = len(positions)
             for a in range(n):
@@ -260,10 +281,10 @@ class CoverageProblem(object):
                     if not link[positions[a], positions[b]]:
                         return False
             return True
-        reached = [p for p in positions if station_ok[p]]
+        reached = [p for p, ok in zip(positions, linked) if ok]
         if not reached:
             return False
-        pending = [p for p in positions if not station_ok[p]]
+        pending = [p for p, ok in zip(positions, linked) if not ok]
         while pending:
             grown = [p for p in pending if any(link[p, q] for q in reached)]
             if not grown:

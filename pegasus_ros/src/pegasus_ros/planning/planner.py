@@ -129,10 +129,11 @@ def plan_coverage(polygon, config=None):
     With an altitude stagger (``altitude_step`` > 0, several drones) the plan is first made with every drone at
     one height and kept when ``check_plan`` finds its mesh rule holding at the controller's staggered heights
     (the one-height links are a superset of the staggered ones, so its reachable viewpoints are the flown
-    ones); otherwise it is planned again with the stagger margin of :class:`CoverageProblem`, and that plan
-    holds at the flown heights. When the margin finds no plan at all (its highest drone out of the station's
-    range), the one-height plan is kept with a warning in ``stats['warnings']``; ``stats['altitude_model']``
-    says which was kept.
+    ones). Otherwise it is planned again twice, with each drone's station links at its own height and with the
+    margin for every station link (drone-drone links with the margin in both, see :class:`CoverageProblem`),
+    and the better plan (viewpoints covered, then poses) is kept; both hold at the flown heights. When neither
+    finds a plan, the one-height plan is kept with a warning in ``stats['warnings']``;
+    ``stats['altitude_model']`` says which was kept.
 
     Raises :class:`PlanningError` for an invalid polygon or configuration, a grid of more than max_cells cells,
     a problem that would need more than max_memory_mb (checked before the large tables are allocated), or no
@@ -148,27 +149,41 @@ def plan_coverage(polygon, config=None):
     if not broken:
         flat.stats['planning_time_s'] = time.monotonic() - started
         return flat
-    try:
-        result = _plan(polygon, config, started, 'stagger margin')
-    except PlanningError as error:
-        # The margin is conservative (every station link from the highest drone): a fleet whose highest drone is
-        # out of the station's range finds no start with it. Keep the one-height plan and say so before flying.
+    kept, errors = None, []
+    for model, per_drone in (('per-drone station links', True), ('stagger margin', False)):
+        try:
+            result = _plan(polygon, config, started, model, per_drone_station=per_drone)
+        except PlanningError as error:
+            errors.append('%s: %s' % (model, error))
+            continue
+        # the per-drone links reach more, but the planners' trees and hop levels then assume the lowest drone's
+        # station links for every drone and their plans can take more poses (5 drones on 200 x 200 m: 601
+        # against the margin's 506): both are made and the better kept
+        if kept is None or (result.stats['covered'], -result.stats['total_poses']) > (
+                kept.stats['covered'], -kept.stats['total_poses']):
+            kept = result
+    if kept is None:
+        # The margin is conservative (every station link from the highest drone); with per-drone links a fleet
+        # can still find no start (drone 0 out of range too). Keep the one-height plan and say so before flying.
         warning = ("the plan breaks the mesh rule at %d indices at the controller's staggered heights (drone i "
-                   "%.1f m x i higher) and the stagger margin finds no plan (%s): lower altitude_step or "
-                   'agents_hover_height, or fly fewer drones' % (len(broken), config.altitude_step, error))
+                   "%.1f m x i higher) and no plan holds at those heights (%s): lower altitude_step or "
+                   'agents_hover_height, or fly fewer drones' % (len(broken), config.altitude_step,
+                                                                 '; '.join(errors)))
         flat.stats['altitude_model'] = 'one height, breaks staggered'
         flat.stats.setdefault('warnings', []).append(warning)
         flat.notes.append(warning)
         flat.stats['planning_time_s'] = time.monotonic() - started
         return flat
-    result.notes.append('the plan with every drone at one height breaks the mesh rule at %d indices at the '
-                        "controller's staggered heights (altitude_step %.1f m): planned with the stagger margin"
-                        % (len(broken), config.altitude_step))
-    return result
+    kept.notes.append('the plan with every drone at one height breaks the mesh rule at %d indices at the '
+                      "controller's staggered heights (altitude_step %.1f m): planned again with %s"
+                      % (len(broken), config.altitude_step, kept.stats['altitude_model']))
+    kept.stats['planning_time_s'] = time.monotonic() - started
+    return kept
 
 
-def _plan(polygon, config, started, altitude_model):
-    """plan_coverage on one link model (``config.altitude_step`` 0: one height; else the stagger margin)."""
+def _plan(polygon, config, started, altitude_model, per_drone_station=False):
+    """plan_coverage on one link model (``config.altitude_step`` 0: one height; else the stagger margin, with
+    each drone's own station links when ``per_drone_station``)."""
     notes = []
     grid_size, note = resolve_grid_size(config)
     if note:
@@ -181,7 +196,7 @@ def _plan(polygon, config, started, altitude_model):
         notes.append('algorithm %s: %s (%d drones, %d viewpoints)' % (config.algorithm, ' and '.join(algorithms),
                                                                     n, V))
     memory = max(require_memory(config, V, n, a) for a in algorithms)
-    problem = CoverageProblem(grid, config)
+    problem = CoverageProblem(grid, config, per_drone_station=per_drone_station)
     start = start_cells(problem, notes)
     reachable = problem.reachable_cells()
     best = None
