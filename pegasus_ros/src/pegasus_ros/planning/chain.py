@@ -11,7 +11,8 @@ parked chain supports. This planner builds a plan in that order:
 2. **The front's route** over the far cells in three groups: those c1 cannot support, then those it supports
    (through some hop-2 cell) but c2 does not, then those linked to c2; each group in radial lanes (out and back
    along rays from the station, the angle advancing one cell at a time, so that the relays' support moves
-   slowly), walked along shortest grid paths inside the region the parked relays support.
+   slowly), walked along shortest grid paths inside the region the parked relays support, preferring cells
+   not yet seen, then cells near the station (again without the latter if that leaves viewpoints uncovered).
 3. **The relays** (B at hop <= 2, C at hop 1, the chain station - C - B - front) by dynamic programming over
    (B's cell, C's cell): a forward pass inserts waits of the front where no relay positions reachable so far
    support its next move; a backward pass computes per index and mode (0 both move, 1 C parked for good,
@@ -60,6 +61,9 @@ class ChainPlanner(object):
         self.fp = planner
         self.routes = {}  # (start, groups, regions) -> the front's route and the earliest parking indices
         self.tables = {}  # hop levels -> _build_tables
+        sx, sy = planner.rule.station
+        self.radius = np.hypot(planner.xy[:, 0] - sx, planner.xy[:, 1] - sy)  # from the station, per cell
+        self.walk_radius = self.radius  # what the front's walks prefer low (simulate)
         self.codes = sorted(set(planner.codes) | {STAY})
         opposite = {code: MOVES.index((-MOVES[code][0], -MOVES[code][1])) for code in self.codes}
         self.back = [self.codes.index(opposite[code]) for code in self.codes]  # column of the reverse move
@@ -155,13 +159,15 @@ class ChainPlanner(object):
 
     def _walk(self, start, target, region, seen):
         """Cells from ``start`` (excluded) to ``target`` along a shortest path inside ``region`` (breadth first),
-        preferring cells not yet seen; None when there is none."""
+        preferring cells not yet seen, then cells nearer the station (the relays' support moves less: on the
+        3 x 1,000 square 2 waits instead of 8, 503 poses instead of 511); None when there is none."""
         nb = self.fp.nb
+        radius = self.walk_radius
         parent = {start: None}
         frontier = [start]
         while frontier and target not in parent:
             nxt = []
-            for u in sorted(frontier, key=lambda c: bool(seen[c])):
+            for u in sorted(frontier, key=lambda c: (bool(seen[c]), radius[c])):
                 for code in self.codes:
                     q = int(nb[u, code])
                     if q >= 0 and q not in parent and region[q]:
@@ -418,10 +424,25 @@ class ChainPlanner(object):
     def simulate(self, start, reachable, level, c1, c2, park_ratio, slack):
         """Cell paths (one per drone, each ending at its last move) of one chain sweep, or None. The viewpoints
         a first sweep leaves beyond the front's reach with both relays parked join the front's route (in the
-        phase whose region holds them) for a second."""
+        phase whose region holds them) for a second. The front's walks prefer cells near the station; when
+        that leaves reachable viewpoints uncovered, the sweep is made again with walks without that
+        preference (on a 200 x 200 m square at mesh 75 and 20 m, one height: 348 of 349 against all)."""
         link = self.fp.link
         self.after = (self.fp.station | link[c1] | link[c2]) & (level > 0)  # the front's reach, both parked
         self.level = level
+        total = int(reachable.sum())
+        best = None
+        for near_first in (True, False):
+            self.walk_radius = self.radius if near_first else np.zeros_like(self.radius)
+            found = self._sweeps(start, reachable, level, c1, c2, park_ratio, slack)
+            if found is not None and (best is None or found[0] < best[0]):
+                best = found
+            if best is not None and best[0][0] == -total:
+                break
+        return None if best is None else best[1]
+
+    def _sweeps(self, start, reachable, level, c1, c2, park_ratio, slack):
+        """((-covered, poses), paths) of the best of the first sweep and the second, or None."""
         groups = self.groups(level, c1, c2)
         regions = self.regions(level, c1, c2)
         best = None
@@ -439,7 +460,7 @@ class ChainPlanner(object):
             groups = [g.copy() for g in groups]
             groups[1] |= left & regions[1]
             groups[0] |= left & ~regions[1]
-        return None if best is None else best[1]
+        return best
 
     def _route_and_parking(self, a0, b0, c0, groups, regions, level):
         """(the front's route with its waits, the earliest indices from which C, then B, can park for good) or
@@ -467,7 +488,8 @@ class ChainPlanner(object):
         dist = self.fp.dist
         front = min(range(n), key=lambda a: (int(dist[start[a], first].min()), a))
         rb, rc = [a for a in range(n) if a != front]
-        key = (tuple(int(c) for c in start), b''.join(g.tobytes() for g in list(groups) + list(regions)))
+        key = (tuple(int(c) for c in start), bool(self.walk_radius.any()),
+               b''.join(g.tobytes() for g in list(groups) + list(regions)))
         if key not in self.routes:  # the same for every variant: computed once
             self.routes[key] = self._route_and_parking(start[front], start[rb], start[rc], groups, regions, level)
         if self.routes[key] is None:
