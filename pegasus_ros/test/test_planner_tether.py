@@ -32,14 +32,16 @@ def assert_complete_and_valid(result, cfg):
     assert set(result.uncovered) == set(result.unreachable)
 
 
-def test_two_drones_on_a_corridor_reach_the_relay_bound():
+def test_two_drones_on_a_corridor_are_planned_one_pose_above_the_relay_bound():
     # mesh 40 m at 20 m: the station links x <= 25 (3 cells), the relay at x = 25 supports x = 35 .. 65 (4 far
     # cells), nothing beyond. The far cells take 4 distinct indices from index 2 on (d = 2: 15 -> 35), so the
-    # coverer's path has >= 6 poses; the relay, fixed from its last move, supports at most the 4 far cells,
-    # so its path has >= 2 + 4 + 1 - 4 = 3 poses: 9 in all, and 9 is what the planner flies
+    # coverer's path has >= 6 poses; a relay parked at x = 25 supports all 4, so the count gives it nothing, but
+    # its path reaches x = 25, one move from the start at x = 15: >= 2 poses, 8 in all. The planner flies 9:
+    # the bound lets both drones start from x = 15, while one of them starts at x = 5
     cfg = config(2, 40, 20)
     bound = bound_of(square(200, 10), cfg)
-    assert (bound['far'], bound['d'], bound['M'], bound['L'], bound['bound']) == (4, 2, [4], [3, 6], 9)
+    assert (bound['far'], bound['d'], bound['M'], bound['L'], bound['L_crossing'], bound['bound']) == (
+        4, 2, [4], [1, 6], [2, 6], 8)
     result = plan_coverage(square(200, 10), cfg)
     assert_complete_and_valid(result, cfg)
     assert result.stats['reachable'] == 7 and len(result.unreachable) == 20 - 7
@@ -56,8 +58,20 @@ def test_three_drones_short_of_relays_plan_with_a_tethered_sweep():
     assert result.stats['reachable'] == 77
     assert 'tether' in result.stats['variant']
     bound = bound_of(square(100, 100), cfg)
-    assert bound['far'] == 45 and bound['bound'] == 83
+    assert bound['far'] == 45 and bound['bound'] == 93
     assert bound['bound'] <= result.stats['total_poses'] <= 2.05 * 77
+
+
+def test_the_crossing_bound_counts_the_flight_between_the_ends_of_the_ring():
+    # 100 x 100 m, mesh 40 m at 30 m: the count gives the first relay 3 + 6 + 1 = 10 poses (3 moves to the
+    # nearest far cell, the 6 far cells the best hop-1 cell (1, 1) cannot support). Those 6 lie at both ends
+    # of the ring, no two adjacent and 4 apart between the ends for any drone of the chain, 7 moves from the
+    # starts: 7 + 5 + 5 + 2 = 19 with (1, 1); the best parking cell for the crossing bound, (2, 0), leaves 8
+    # adjacent far cells on one side, 6 moves out: 6 + 7 + 2 = 15. The second relay's 25 become 30
+    cfg = config(3, 40, 30)
+    bound = bound_of(square(100, 100), cfg)
+    assert (bound['L'], bound['L_crossing']) == ([10, 25, 48], [15, 30, 48])
+    assert bound['bound'] == sum(bound['L_crossing']) > sum(bound['L'])
 
 
 def test_relay_bound_below_the_plans_and_trivial_with_enough_relays():
