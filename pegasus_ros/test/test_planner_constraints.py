@@ -2,6 +2,7 @@
 import dataclasses
 import itertools
 import random
+import time
 
 import numpy as np
 import pytest
@@ -347,3 +348,27 @@ def test_a_fleet_that_no_staggered_plan_holds_for_keeps_the_one_height_plan_with
         p.split(':')[0] for p in broken)))
     assert 'per-drone station links: ' in warning and 'stagger margin: ' in warning
     assert 'lower altitude_step or agents_hover_height, or fly fewer drones' in warning
+
+
+def test_the_plans_of_the_stagger_fallback_share_one_time_limit(monkeypatch):
+    from pegasus_ros.planning import planner
+    from pegasus_ros.planning.lockstep import LockstepPlanner
+    square = [(0, 0), (100, 0), (100, 100), (0, 100)]
+    cfg = config(mesh_distance=40, algorithm='lockstep', altitude_step=2, time_limit_s=5)
+    calls = []
+    original = LockstepPlanner.plan
+
+    def plan(self, start, reachable, started=None):
+        calls.append(started)
+        return original(self, start, reachable, started)
+
+    monkeypatch.setattr(LockstepPlanner, 'plan', plan)
+    result = planner.plan_coverage(square, cfg)
+    assert result.stats['altitude_model'] == 'per-drone station links'
+    # one height, per drone, margin: one start of the clock, plan_coverage's
+    assert len(calls) == 3 and len(set(calls)) == 1 and calls[0] is not None
+    # a search whose time is already spent still returns a plan, greedily, and says so
+    problem = CoverageProblem(generate_viewpoints(square, 10), cfg)
+    search = LockstepPlanner(problem, cfg)
+    paths = original(search, planner.start_cells(problem, []), problem.reachable_cells(), time.monotonic() - 60)
+    assert search.work['time_limit_hit'] and all(len(p) >= 1 for p in paths)

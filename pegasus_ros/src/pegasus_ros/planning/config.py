@@ -53,7 +53,9 @@ class PlannerConfig:
     of the two viewpoint spacings at agents_hover_height (pegasus_fov's formula) instead of ``grid_size``.
     ``beam_width`` sets the lockstep planner's beam (0: chosen from the number of viewpoints);
     ``time_limit_s`` is a safety net on planning time (lockstep: past it the search narrows to a greedy one;
-    thesis: its iterations stop after 2 x time_limit_s; fleet: no further sweep is tried).
+    thesis: its iterations stop after 2 x time_limit_s; fleet: no further sweep is tried), counted from the
+    start of ``plan_coverage``, so that the plans it makes one after the other (``auto``'s two algorithms, the
+    altitude stagger's fallbacks) share it.
     ``algorithm`` ``fleet`` is the planner for large fleets (doc/planner-scaling.md), ``auto`` (the default)
     runs both fleet and lockstep on small problems, keeping the better plan, and fleet otherwise.
     ``transition_check``: whether the mesh rule must also hold while the drones fly between two lockstep

@@ -154,8 +154,10 @@ class LockstepPlanner(object):
         return ok
 
     # -- beam search --------------------------------------------------------------------------------------------
-    def plan(self, start, reachable):
-        started = time.monotonic()
+    def plan(self, start, reachable, started=None):
+        """Cell paths (one list per drone); ``time_limit_s`` counts from ``started`` (time.monotonic(); default:
+        now), so that the plans plan_coverage makes one after the other share it."""
+        started = time.monotonic() if started is None else started
         limit = float(self.config.time_limit_s)
         width = self.config.beam_width or self._auto_width()
         settings = rankings(width)

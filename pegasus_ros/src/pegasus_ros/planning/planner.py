@@ -253,7 +253,7 @@ def _run(algorithm, problem, config, start, reachable, started, notes):
     if algorithm == 'thesis':
         from .thesis_astar import ThesisPlanner, sequential_to_paths
         planner = ThesisPlanner(problem, config)
-        states = planner.plan(start)
+        states = planner.plan(start, started)
         work = {'expansions': planner.expansions, 'iterations': planner.iterations}
         if planner.stopped_on_time:
             notes.append('thesis search stopped after %.0f s (2 x time_limit_s)' % planner.time_limit)
@@ -269,7 +269,7 @@ def _run(algorithm, problem, config, start, reachable, started, notes):
         return cell_paths, dict(planner.work)
     from .lockstep import LockstepPlanner
     planner = LockstepPlanner(problem, config)
-    cell_paths = planner.plan(start, reachable)
+    cell_paths = planner.plan(start, reachable, started)
     work = dict(planner.work)
     if work.pop('time_limit_hit', False):
         notes.append('lockstep search reached time_limit_s %.0f s and finished greedily' % config.time_limit_s)

@@ -166,8 +166,9 @@ class ThesisPlanner(object):
         return self.root_costs.get(cell, 0.0)
 
     # -- search --------------------------------------------------------------------------------------------
-    def plan(self, start):
-        """Sequence of sequential states (tuples of cells), starting with ``start``."""
+    def plan(self, start, started=None):
+        """Sequence of sequential states (tuples of cells), starting with ``start``; the time limit counts from
+        ``started`` (time.monotonic(); default: now)."""
         self.full = (1 << self.V) - 1
         self._unvisited_cache = {}
         self._nearest_cache = {}
@@ -186,7 +187,7 @@ class ThesisPlanner(object):
         order = list(self.codes)
         rng = random.Random(0)
         d, c_power = self.config.depth_exit, self.config.c_power
-        started = time.monotonic()
+        started = time.monotonic() if started is None else started
         while root.h_free > 0 and stale < self.config.retry_threshold:
             if time.monotonic() - started > self.time_limit:
                 self.stopped_on_time = True  # a safety stop for huge grids, not part of the thesis' algorithm
