@@ -26,21 +26,23 @@ where they lie: with the best parking cell they lie at both ends of the ring, an
 the two ends before the relay can park. For a far cell a, the other n - 1 drones are its chain while a drone
 is on a (one at each hop level, linked), so a drone that visits a far cell b after a visit to a at index t was
 at index t on a or on a chain cell of a, and needs at least delta(a, b) = min over those cells y of the grid
-distance from y to b (Chebyshev: a lower bound of the moves) more indices. For a set U of far cells that must
+distance from y to b (Chebyshev, Manhattan with four directions: a lower bound of the moves) more indices. For a set U of far cells that must
 all be visited before some index, at distinct indices: the first visit is not before d(U) (the fewest moves
 from a start cell to a cell of U), and cutting U's minimum spanning tree over min(delta(a, b), delta(b, a)) at a
 weight w leaves k components, between which any visiting order switches at least k - 1 times, each switch
 taking at least w indices: the last visit is at least d(U) + |U| - 1 + max over w of (k(w) - 1)(w - 1).
 With g(U) that figure + 2 (a visit at the index a relay reaches its last cell is one its parked cell supports):
 
-- L_1 >= min over the first relay's last cell p of g(F minus what a chain through p supports);
+- L_1 >= min over the first relay's last cell p of g(F minus what a chain through p supports), and >= the
+  moves from a start to p + 1 (its path reaches p);
 - L_2 >= min over the hop-2 cell q of the two parked relays (with a hop-1 cell linked to it) of
-  g(F minus the far cells linked to q) (the first relay's unsupported cells are among these);
+  g(F minus the far cells linked to q) (the first relay's unsupported cells are among these), likewise;
+- parked anywhere else a relay supports at most its own cell (L_1 >= d + H; two: L_2 >= d + H - 1);
 - L_n >= d + H as above; and poses >= the sum, minimised jointly over (p, q) for 3 drones.
 
-Each term is at least the relay bound's, so the larger sum is the bound. Both ignore that the relays must also
-fly out, the waits of the front and the viewpoints left to image nearer the station, so they are optimistic:
-what can be proven cheaply, not the best plan.
+The bound reported is the larger of the two sums. Both ignore that the relays fly out with the front, its
+waits and the viewpoints left to image nearer the station, so they are optimistic: what can be proven
+cheaply, not the best plan.
 """
 import numpy as np
 from scipy.sparse.csgraph import minimum_spanning_tree
