@@ -29,8 +29,9 @@ at index t on a or on a chain cell of a, and needs at least delta(a, b) = min ov
 distance from y to b (Chebyshev, Manhattan with four directions: a lower bound of the moves) more indices.
 For a set U of far cells that must all be visited before some index, at distinct indices: the first visit is
 not before d(U) (the fewest moves from a start cell to a cell of U), and cutting U's minimum spanning tree over
-min(delta(a, b), delta(b, a)) at a weight w leaves k components, between which any visiting order switches at least k - 1 times, each switch
-taking at least w indices: the last visit is at least d(U) + |U| - 1 + max over w of (k(w) - 1)(w - 1).
+min(delta(a, b), delta(b, a)) at a weight w leaves k components, between which any visiting order switches at
+least k - 1 times, each switch taking at least w indices: the last visit is at least d(U) + |U| - 1 + max over w
+of (k(w) - 1)(w - 1).
 With g(U) that figure + 2 (a visit at the index a relay reaches its last cell is one its parked cell supports):
 
 - L_1 >= min over the first relay's last cell p of g(F minus what a chain through p supports), and >= the
