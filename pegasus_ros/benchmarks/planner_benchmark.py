@@ -38,7 +38,7 @@ from pegasus_ros.planning import PlannerConfig, PlanningError, check_plan, plan_
 from pegasus_ros.planning.bounds import relay_lower_bound
 from pegasus_ros.planning.geometry import generate_viewpoints
 from pegasus_ros.planning.model import CoverageProblem
-from pegasus_ros.planning.planner import start_cells
+from pegasus_ros.planning.planner import PER_DRONE_STATION_LINKS, start_cells
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -165,7 +165,7 @@ def lower_bound(polygon, params, stats):
         params = dict(params, altitude_step=0)
     config = PlannerConfig(**dict(SIMULATION, **params)).validated()
     problem = CoverageProblem(generate_viewpoints(polygon, config.grid_size, max_cells=config.max_cells), config,
-                              per_drone_station=model == 'per-drone station links')
+                              per_drone_station=model == PER_DRONE_STATION_LINKS)
     return relay_lower_bound(problem, start_cells(problem, []), problem.reachable_cells())['bound']
 
 

@@ -183,8 +183,7 @@ class CoverageProblem(object):
         # links from the highest drone's height or from each drone's own
         n = max(1, self.n_agents)
         self.agent_range = self.rule.planning_range(self.n_agents)
-        self.per_drone_station = bool(per_drone_station) and self.rule.altitude_step > 0 and n > 1
-        if self.per_drone_station:
+        if per_drone_station and self.rule.altitude_step > 0 and n > 1:
             self.station_heights = np.array([self.rule.flight_height(a) for a in range(n)], dtype=float)
         else:
             self.station_heights = np.full(n, self.rule.top_height(self.n_agents), dtype=float)

@@ -9,6 +9,8 @@ from .config import PlannerConfig, resolve_grid_size
 from .geometry import PlanningError, generate_viewpoints, validate_polygon
 from .model import CoverageProblem, check_plan
 
+PER_DRONE_STATION_LINKS = 'per-drone station links'  # stats['altitude_model'] of that fallback's plan
+
 
 @dataclasses.dataclass
 class PlanResult:
@@ -150,7 +152,7 @@ def plan_coverage(polygon, config=None):
         flat.stats['planning_time_s'] = time.monotonic() - started
         return flat
     kept, errors = None, []
-    for model, per_drone in (('per-drone station links', True), ('stagger margin', False)):
+    for model, per_drone in ((PER_DRONE_STATION_LINKS, True), ('stagger margin', False)):
         try:
             result = _plan(polygon, config, started, model, per_drone_station=per_drone)
         except PlanningError as error:
