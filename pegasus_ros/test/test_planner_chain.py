@@ -53,8 +53,8 @@ def test_chain_sweep_alone_is_valid_and_covers_every_reachable_viewpoint():
     sweeps = chain.ChainPlanner(planner)
     (c1, c2), = sweeps.candidates(level)
     assert level[c1] == 1 and level[c2] == 2 and problem.link[c1, c2]
-    for _label, park_ratio, slack in chain.CHAIN_VARIANTS:
-        paths = sweeps.simulate(start, reachable, level, c1, c2, park_ratio, slack)
+    for _label, park_ratio, slack, search in chain.CHAIN_VARIANTS:
+        paths = sweeps.simulate(start, reachable, level, c1, c2, park_ratio, slack, search)
         assert paths is not None
         assert set(c for p in paths for c in p) >= set(int(c) for c in reachable.nonzero()[0])
         assert [p[0] for p in paths] == list(start)

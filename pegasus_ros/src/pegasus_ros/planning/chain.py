@@ -15,13 +15,16 @@ parked chain supports. This planner builds a plan in that order:
    not yet seen, then cells near the station (again without the latter if that leaves viewpoints uncovered).
 3. **The relays** (B at hop <= 2, C at hop 1, the chain station - C - B - front) by dynamic programming over
    (B's cell, C's cell): a forward pass inserts waits of the front where no relay positions reachable so far
-   support its next move; a backward pass computes per index and mode (0 both move, 1 C parked for good,
-   2 both parked) the states from which the rest of the route can be supported (links at the poses and, for
-   any timing of the moves, between both ends of every move), first to find the earliest indices from which C,
-   then B, could park, then again with those (plus a slack) as deadlines. A forward pass then takes, at every
-   index, the feasible joint move with the most new viewpoints for the relays; a relay parks once the indices
-   left exceed ``park_ratio`` x the viewpoints left at its levels, and B not while viewpoints the front could
-   not reach with both relays parked remain.
+   support its next move, or, where waiting frees nothing (the relays pinned, as along the ring's outer edge),
+   a detour of up to MAX_DETOUR cells, nearer the station first; a backward pass computes per index and mode
+   (0 both move, 1 C parked for good, 2 both parked) the states from which the rest of the route can be
+   supported (links at the poses and, for any timing of the moves, between both ends of every move), first to
+   find the earliest indices from which C, then B, could park, then again with those (plus a slack) as
+   deadlines. A forward pass then picks the relays' moves inside those sets, one of two ways (``search``):
+   ``greedy`` takes, at every index, the feasible joint move with the most new viewpoints for the relays, a
+   relay parking once the indices left exceed ``park_ratio`` x the viewpoints left at its levels (B not while
+   viewpoints the front could not reach with both relays parked remain); ``beam`` keeps the BEAM_WIDTH best
+   partial plans by new viewpoints against poses, each with its own viewpoints left, and parks when that pays.
 4. **Clean-up**: what is left is toured by the front with both relays parked (a short tour over moves that
    keep it linked, at both ends, to the station or a parked relay). Viewpoints it cannot reach so join the
    front's route for a second sweep.
@@ -42,15 +45,27 @@ from .tether import short_tour
 
 MAX_TABLE_BYTES = 48 * 1024 * 1024  # the backward pass' feasible sets (3 modes x T x |B| x |C| booleans)
 MAX_WAITS = 6  # waits of the front inserted before one of its moves at most (a quarter of the route in all)
+MAX_DETOUR = 6  # cells of a detour the front flies instead when waiting does not help
+DETOUR_BREADTH = 50  # partial detours followed per length (the cells nearer the station first)
 CANDIDATES = 1  # (c1, c2) pairs tried (more cost about 1 s each on 1,000 viewpoints and did not help)
 NEW = 10.0  # worth of a relay's new viewpoint
 WASTE = 3.0  # a relay that hovers or revisits before it parks
 PULL = 0.3  # per cell of a moving relay's distance to the nearest viewpoint left at its levels
 PARKING = 1000.0  # a relay parks when it should (see park_ratio), and not before unless nothing else is valid
-# (name, park_ratio: a relay parks once the indices left exceed this many times the viewpoints left at its
-# levels, they are then the front's clean-up; slack: indices after the earliest a relay could park for good
-# by which it must)
-CHAIN_VARIANTS = (('late', 2.0, 10), ('lean', 2.0, 4))
+BEAM_WIDTH = 300  # partial plans the beam keeps per index (600 or 1,000 did no better on the 3 x 1,000 square)
+BEAM_PER_STATE = 4  # of them at most this many with the relays on the same cells in the same mode
+CLEAN_UP_WORTH = 1.1  # poses a relay's new viewpoint saves: the front's clean-up tour takes about 1.1 a viewpoint
+# a viewpoint the front cannot reach once both relays are parked is left to a second sweep unless a relay images
+# it: the beam counts it MUST_WORTH more when a relay does (5: 484 poses on the 3 x 1,000 square and 456 on the
+# keyhole, 491 and 463 without), and BEYOND_REACH against B's parking for each one left (without it no entry
+# survived: none imaged them all)
+MUST_WORTH = 5.0
+BEYOND_REACH = 20.0
+# (name, park_ratio: with the greedy, a relay parks once the indices left exceed this many times the viewpoints
+# left at its levels, they are then the front's clean-up; slack: indices after the earliest a relay could park
+# for good by which it must; search: the forward pass, 'greedy' or 'beam')
+CHAIN_VARIANTS = (('late', 2.0, 10, 'greedy'), ('lean', 2.0, 4, 'greedy'),
+                  ('late-beam', None, 10, 'beam'), ('lean-beam', None, 4, 'beam'))
 
 
 class ChainPlanner(object):
@@ -216,8 +231,9 @@ class ChainPlanner(object):
 
     def repair(self, route, b0, c0, level):
         """The route with waits of the front inserted where no relay positions reachable from (b0, c0) support
-        its next move (forward reachability over (B's cell, C's cell)); None beyond MAX_WAITS before one move
-        or a quarter of the route in all."""
+        its next move (forward reachability over (B's cell, C's cell)), and after MAX_WAITS of them a detour of
+        up to MAX_DETOUR cells instead (where the relays are pinned, e.g. along the ring's outer edge, waiting
+        frees nothing); None when neither helps or beyond a quarter of the route in waits."""
         fp = self.fp
         B, C, moveB, moveC, LBC = self._tables(level)
         nb, nc = len(B), len(C)
@@ -231,32 +247,73 @@ class ChainPlanner(object):
         F[sb[0], sc[0]] = bool(linkB[route[0], sb[0]] and LBC[sb[0], sc[0]] and route[0] != c0)
         if not F.any():
             return None
+
+        def advance(F, a, a1):
+            """The relay states reachable from the states F while the front moves from a to a1 (over the few
+            states F holds: B's and C's moves from each)."""
+            b, c = np.nonzero(F[:nb, :nc] & linkB[a1][:nb, None])  # B's old cell linked to the front's new one
+            b1 = moveB[b][:, :, None]  # (state, B's move, C's move)
+            c1 = moveC[c][:, None, :]
+            ok = LBC[b1, c[:, None, None]] & LBC[b[:, None, None], c1] & LBC[b1, c1] & (linkB[a1] & linkB[a])[b1]
+            if a1 in posC:
+                ok &= c1 != posC[a1]
+            nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
+            b1, c1 = np.broadcast_arrays(b1, c1)
+            nxt[b1[ok], c1[ok]] = True
+            return nxt
+
         route = list(route)
         k, waits, total = 0, 0, 0
         limit = len(route) // 4 + MAX_WAITS  # waits in all at most
         while k < len(route) - 1:
             a, a1 = route[k], route[k + 1]
-            G = F & linkB[a1][:, None]
-            nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
-            nearC = self.nearC
-            for db in range(len(self.codes)):
-                prev = moveB[:, self.back[db]]
-                X = (G[prev] & LBC[:nb])[:, :nc]  # (B's new cell, C's old cell)
-                nxt[:nb, :nc] |= ((X.astype(np.float32) @ nearC) > 0) & LBC[prev][:, :nc]
-            nxt &= (linkB[a1] & linkB[a])[:, None] & LBC
-            if a1 in posC:
-                nxt[:, posC[a1]] = False
+            nxt = advance(F, a, a1)
             if nxt.any():
                 F, k = nxt, k + 1
                 if a1 != a:
                     waits = 0  # the front moved on: its waits for this move are over
                 continue
+            if waits == 0:
+                before = (k, F)  # where this move's waits begin
             waits += 1
             total += 1
-            if waits > MAX_WAITS or total > limit:
+            if waits > MAX_WAITS:
+                # the waits did not help: fly a detour from where they began instead
+                k0, F = before
+                del route[k0 + 1:k + 1]
+                total -= waits
+                k, waits = k0, 0
+                detour = self._detour(F, route[k], route[k + 1], advance, level)
+                if detour is None:
+                    return None
+                route[k + 1:k + 1] = detour
+                continue
+            if total > limit:
                 return None
             route.insert(k + 1, a)
         return route
+
+    def _detour(self, F, a, a1, advance, level):
+        """Up to MAX_DETOUR cells for the front to fly through from a to a1 with relay states reachable from F all
+        the way: breadth first, the DETOUR_BREADTH first partial detours per length, cells nearer the station
+        first (there the relays are freer); None if none is found."""
+        nb = self.fp.nb
+        beside = set(int(nb[a1, code]) for code in self.codes)
+        layer = [([], a, F)]
+        for _depth in range(MAX_DETOUR):
+            nxt = []
+            for cells, here, states in layer:
+                steps = [int(nb[here, code]) for code in self.codes]
+                for q in sorted(set(q for q in steps if q >= 0 and q != here and level[q] > 0),
+                                key=lambda q: (self.radius[q], q)):
+                    reached = advance(states, here, q)
+                    if not reached.any():
+                        continue
+                    if q in beside and advance(reached, q, a1).any():
+                        return cells + [q]
+                    nxt.append((cells + [q], q, reached))
+            layer = nxt[:DETOUR_BREADTH]
+        return None
 
     def backward(self, route, kC, kB, level):
         """The feasible sets S[mode, index, B's cell, C's cell] (cells as positions in the B and C sets, the last
@@ -266,7 +323,7 @@ class ChainPlanner(object):
         T = len(route) - 1
         B, C, moveB, moveC, LBC = self._tables(level)
         nb, nc = len(B), len(C)
-        if 3 * (T + 1) * (nb + 1) * (nc + 1) > MAX_TABLE_BYTES:
+        if not self._fits(T + 1, level):
             return None
         route = np.asarray(route, dtype=np.int64)
         LA = np.zeros((T + 1, nb + 1), dtype=bool)  # B linked to the front at index k
@@ -300,9 +357,14 @@ class ChainPlanner(object):
                 S[0, k] = keep & zero & (k < kC)
         return S
 
-    def forward(self, S, route, b0, c0, level, todo, park_ratio):
-        """B's and C's cells index by index along ``route`` from (b0, c0) inside the feasible sets ``S``, or
-        None when the start is not in them."""
+    def _fits(self, indices, level):
+        """Whether the feasible sets of a route of ``indices`` indices stay within MAX_TABLE_BYTES."""
+        B, C = self._tables(level)[:2]
+        return 3 * indices * (len(B) + 1) * (len(C) + 1) <= MAX_TABLE_BYTES
+
+    def forward(self, S, route, b0, c0, level, todo, park_ratio, search='greedy'):
+        """B's and C's cells index by index along ``route`` from (b0, c0) inside the feasible sets ``S``, by the
+        ``search`` 'greedy' or 'beam', or None when the start is not in them."""
         B, C, moveB, moveC, LBC = self._tables(level)
         nb = len(B)
         LA = np.zeros((len(route), nb + 1), dtype=bool)
@@ -310,8 +372,111 @@ class ChainPlanner(object):
         start_b, start_c = np.nonzero(B == b0)[0], np.nonzero(C == c0)[0]
         if len(start_b) == 0 or len(start_c) == 0 or not S[0, 0, start_b[0], start_c[0]]:
             return None
+        if search == 'beam':
+            return self._beam(S, route, B, C, moveB, moveC, LBC, LA, int(start_b[0]), int(start_c[0]),
+                              self.codes.index(STAY), level, todo)
         return self._forward(S, route, B, C, moveB, moveC, LBC, LA, int(start_b[0]), int(start_c[0]),
                              self.codes.index(STAY), level, todo, park_ratio)
+
+    def _beam(self, S, route, B, C, moveB, moveC, LBC, LA, b, c, stay, level, todo):
+        """The forward pass as a beam search: per index the BEAM_WIDTH partial plans (at most BEAM_PER_STATE with
+        the relays on the same cells in the same mode) with the best score, CLEAN_UP_WORTH per new viewpoint of
+        a relay minus one per pose of a relay not yet parked; each plan keeps its own viewpoints left. Mode as
+        in :meth:`backward` (0 both move, 1 C parked, 2 both parked), only ever rising; B's parking costs
+        BEYOND_REACH per viewpoint of its plan left beyond the front's reach with both relays parked."""
+        nb, nc = len(B), len(C)
+        T = len(route) - 1
+        cellB, cellC = np.append(B, -1), np.append(C, -2)  # padding positions: no cell
+        must_cells = ((level == 1) | (level == 2)) & ~self.after
+        worth = CLEAN_UP_WORTH + MUST_WORTH * must_cells
+        crossing = self._crossings(B, C)
+        left = todo.copy()
+        left[[route[0], B[b], C[c]]] = False
+        # the beam, one entry per partial plan
+        at_b, at_c, mode = np.array([b]), np.array([c]), np.array([0])
+        score, left = np.zeros(1), left[None, :]
+        history = []  # per index: (parent entry, B's position, C's position) of every entry
+        n_b, n_c = moveB.shape[1], moveC.shape[1]
+        db = np.arange(n_b)[None, :, None]
+        dc = np.arange(n_c)[None, None, :]
+        for k in range(T):
+            a0, a1 = int(route[k]), int(route[k + 1])
+            shape = (len(at_b), n_b, n_c)
+            b1 = np.broadcast_to(moveB[at_b][:, :, None], shape)
+            c1 = np.broadcast_to(moveC[at_c][:, None, :], shape)
+            b0_, c0_ = at_b[:, None, None], at_c[:, None, None]
+            m0 = mode[:, None, None]
+            ok = (b1 < nb) & (c1 < nc) & ((m0 < 2) | (db == stay)) & ((m0 < 1) | (dc == stay))
+            ok &= LA[k][b1] & LA[k + 1][b0_] & LBC[b1, c0_] & LBC[b0_, c1]
+            old_b, old_c = B[at_b][:, None, None], C[at_c][:, None, None]
+            new_b, new_c = cellB[b1], cellC[c1]
+            ok &= (new_b != new_c) & (new_b != a1) & (new_c != a1)
+            # no two of the three moves swap cells or cross diagonally
+            xb, yb = crossing[0][at_b][:, :, None], crossing[1][at_b][:, :, None]  # the move B's crosses
+            xc, yc = crossing[2][at_c][:, None, :], crossing[3][at_c][:, None, :]
+            ok &= ~((new_b == old_c) & (new_c == old_b)) & ~((new_b == a0) & (a1 == old_b))
+            ok &= ~((new_c == a0) & (a1 == old_c))
+            ok &= ~(((old_c == xb) & (new_c == yb)) | ((old_c == yb) & (new_c == xb)))
+            ok &= ~(((a0 == xb) & (a1 == yb)) | ((a0 == yb) & (a1 == xb)))
+            ok &= ~(((a0 == xc) & (a1 == yc)) | ((a0 == yc) & (a1 == xc)))
+            if a0 == a1:
+                ok &= (db != stay) | (dc != stay)  # someone moves at every index
+            cost = (mode < 1).astype(np.float64) + (mode < 2)
+            parts = []
+            for m in range(3):
+                w, i, j = np.nonzero(ok & (m0 <= m) & S[m, k + 1][b1, c1])
+                if len(w) == 0:
+                    continue
+                pb, pc = b1[w, i, j], c1[w, i, j]
+                gain = (worth[B[pb]] * left[w, B[pb]] * (mode[w] < 2) + worth[C[pc]] * left[w, C[pc]] * (mode[w] < 1)
+                        - cost[w])
+                if m == 2:  # B parks now: what its plan leaves beyond the front's reach needs a second sweep
+                    rest = left[w] & must_cells
+                    rest[np.arange(len(w)), B[pb]] = False
+                    rest[np.arange(len(w)), C[pc]] = False
+                    gain -= (mode[w] < 2) * BEYOND_REACH * rest.sum(axis=1)
+                parts.append((score[w] + gain, w, pb, pc, np.full(len(w), m)))
+            if not parts:
+                return None
+            s, w, pb, pc, m = (np.concatenate(x) for x in zip(*parts))
+            # the best BEAM_PER_STATE per (B's cell, C's cell, mode), then the best BEAM_WIDTH of those
+            state = (pb * (nc + 1) + pc) * 3 + m
+            order = np.lexsort((-s, state))
+            first = np.searchsorted(state[order], state[order])
+            order = order[np.arange(len(order)) - first < BEAM_PER_STATE]
+            chosen = order[np.argsort(-s[order], kind='stable')[:BEAM_WIDTH]]
+            chosen = np.asarray(chosen)
+            parent = w[chosen]
+            at_b, at_c, mode, score = pb[chosen], pc[chosen], m[chosen], s[chosen]
+            left = left[parent]
+            rows = np.arange(len(chosen))
+            left[rows, B[at_b]] = False
+            left[rows, C[at_c]] = False
+            history.append((parent, at_b, at_c))
+        e = int(np.argmax(score))
+        bs, cs = [], []
+        for parent, hb, hc in reversed(history):
+            bs.append(int(B[hb[e]]))
+            cs.append(int(C[hc[e]]))
+            e = int(parent[e])
+        bs.append(int(B[b]))
+        cs.append(int(C[c]))
+        return bs[::-1], cs[::-1]
+
+    def _crossings(self, B, C):
+        """(x_B, y_B, x_C, y_C): for B's cells and moves (rows, columns as in the move tables) the cells x, y of
+        the move x -> y (either way) that crosses it diagonally, -3 where none does; likewise for C's."""
+        out = []
+        for cells in (B, C):
+            x = np.full((len(cells), len(self.codes)), -3, dtype=np.int64)
+            y = x.copy()
+            for r, u in enumerate(cells):
+                for i, code in enumerate(self.codes):
+                    pair = self.fp.cross.get((int(u), int(self.fp.nb[u, code])))
+                    if pair is not None:
+                        x[r, i], y[r, i] = pair
+            out += [x, y]
+        return out
 
     def _forward(self, S, route, B, C, moveB, moveC, LBC, LA, b, c, stay, level, todo, park_ratio):
         fp = self.fp
@@ -421,7 +586,7 @@ class ChainPlanner(object):
                 todo[q] = False
         return path
 
-    def simulate(self, start, reachable, level, c1, c2, park_ratio, slack):
+    def simulate(self, start, reachable, level, c1, c2, park_ratio, slack, search='greedy'):
         """Cell paths (one per drone, each ending at its last move) of one chain sweep, or None. The viewpoints
         a first sweep leaves beyond the front's reach with both relays parked join the front's route (in the
         phase whose region holds them) for a second. The front's walks prefer cells near the station; when
@@ -434,20 +599,20 @@ class ChainPlanner(object):
         best = None
         for near_first in (True, False):
             self.walk_radius = self.radius if near_first else np.zeros_like(self.radius)
-            found = self._sweeps(start, reachable, level, c1, c2, park_ratio, slack)
+            found = self._sweeps(start, reachable, level, c1, c2, park_ratio, slack, search)
             if found is not None and (best is None or found[0] < best[0]):
                 best = found
             if best is not None and best[0][0] == -total:
                 break
         return None if best is None else best[1]
 
-    def _sweeps(self, start, reachable, level, c1, c2, park_ratio, slack):
+    def _sweeps(self, start, reachable, level, c1, c2, park_ratio, slack, search):
         """((-covered, poses), paths) of the best of the first sweep and the second, or None."""
         groups = self.groups(level, c1, c2)
         regions = self.regions(level, c1, c2)
         best = None
         for _attempt in range(2):
-            found = self._sweep(start, reachable, level, groups, regions, park_ratio, slack)
+            found = self._sweep(start, reachable, level, groups, regions, park_ratio, slack, search)
             if found is None:
                 break
             paths, left = found
@@ -466,8 +631,8 @@ class ChainPlanner(object):
         """(the front's route with its waits, the earliest indices from which C, then B, can park for good) or
         None."""
         route, _firsts = self.route(a0, groups, regions)
-        if route is None:
-            return None
+        if route is None or not self._fits(len(route), level):
+            return None  # (the feasible sets of the route, before any wait, would already be too large)
         route = self.repair(route, b0, c0, level)
         if route is None:
             return None
@@ -479,7 +644,7 @@ class ChainPlanner(object):
         kB = min([k for k in range(T + 1) if S[2, k].any()] or [T])
         return route, kC, kB
 
-    def _sweep(self, start, reachable, level, groups, regions, park_ratio, slack):
+    def _sweep(self, start, reachable, level, groups, regions, park_ratio, slack, search):
         """(paths, viewpoints left) of one sweep over the front's ``groups``, or None."""
         n = len(start)
         first = np.nonzero(groups[0])[0]
@@ -495,11 +660,10 @@ class ChainPlanner(object):
         if self.routes[key] is None:
             return None
         route, kC, kB = self.routes[key]
-        kC, kB = kC + slack, kB + slack
-        S = self.backward(route, kC, kB, level)
+        S = self.backward(route, kC + slack, kB + slack, level)
         todo = reachable.copy()
         todo[route] = False  # the front's cells are its own: a relay there would image nothing new
-        found = None if S is None else self.forward(S, route, start[rb], start[rc], level, todo, park_ratio)
+        found = None if S is None else self.forward(S, route, start[rb], start[rc], level, todo, park_ratio, search)
         if found is None:
             return None
         bs, cs = found

@@ -277,14 +277,15 @@ class FleetPlanner(object):
             checker = PlanChecker(self)
             level = self.base_tree[0]
 
-            def chained(deadline, bound, c1, c2, park_ratio, slack):
-                paths = chain.simulate(start, reachable, level, c1, c2, park_ratio, slack)
+            def chained(deadline, bound, c1, c2, park_ratio, slack, search):
+                paths = chain.simulate(start, reachable, level, c1, c2, park_ratio, slack, search)
                 return paths if paths is not None and checker.valid(*checker.pack(paths)) else None
 
             for c1, c2 in chain.candidates(level):
-                for label, park_ratio, slack in CHAIN_VARIANTS:
-                    out.append(('tether-chain-%s' % label, lambda deadline, bound, a=c1, b=c2, r=park_ratio, s=slack:
-                                chained(deadline, bound, a, b, r, s)))
+                for label, park_ratio, slack, search in CHAIN_VARIANTS:
+                    out.append(('tether-chain-%s' % label,
+                                lambda deadline, bound, a=c1, b=c2, r=park_ratio, s=slack, f=search:
+                                chained(deadline, bound, a, b, r, s, f)))
         if schedule and self.n <= MAX_TETHERED:
             from .tether import TETHER_VARIANTS, TetherPlanner
             tether = TetherPlanner(self)
