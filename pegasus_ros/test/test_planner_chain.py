@@ -15,8 +15,9 @@ def config(**params):
     # every drone at one height (altitude_step 0), as test_planner_tether.py: mesh 40 m at 30 m on 100 x 100 m,
     # 45 of the 77 reachable viewpoints 3 hops out
     params.setdefault('altitude_step', 0)
-    return PlannerConfig(agents=['uav0', 'uav1', 'uav2'], mesh_distance=40, agents_hover_height=30,
-                         algorithm='fleet', **params).validated()
+    params.setdefault('mesh_distance', 40)
+    return PlannerConfig(agents=['uav0', 'uav1', 'uav2'], agents_hover_height=30, algorithm='fleet',
+                         **params).validated()
 
 
 def assert_complete_and_valid(result, cfg):
@@ -41,16 +42,20 @@ def test_chain_sweep_parks_both_relays_and_beats_the_tethered_sweep(monkeypatch)
     assert 83 <= result.stats['total_poses'] < 0.85 * without.stats['total_poses']
 
 
-def test_chain_sweep_alone_is_valid_and_covers_every_reachable_viewpoint():
-    cfg = config(transition_check='any_timing')
-    problem = CoverageProblem(generate_viewpoints(SQUARE, cfg.grid_size, max_cells=cfg.max_cells), cfg)
+def chain_sweeps(polygon, cfg):
+    """(problem, start cells, reachable, hop levels, ChainPlanner) as the fleet planner sets them up."""
+    problem = CoverageProblem(generate_viewpoints(polygon, cfg.grid_size, max_cells=cfg.max_cells), cfg)
     start = start_cells(problem, [])
     reachable = problem.reachable_cells()
     planner = FleetPlanner(problem, cfg)
     planner.dist = planner._distances(reachable)
     planner.base_tree = planner.hop_tree(reachable)
-    level = planner.base_tree[0]
-    sweeps = chain.ChainPlanner(planner)
+    return problem, start, reachable, planner.base_tree[0], chain.ChainPlanner(planner)
+
+
+def test_chain_sweep_alone_is_valid_and_covers_every_reachable_viewpoint():
+    cfg = config(transition_check='any_timing')
+    problem, start, reachable, level, sweeps = chain_sweeps(SQUARE, cfg)
     (c1, c2), = sweeps.candidates(level)
     assert level[c1] == 1 and level[c2] == 2 and problem.link[c1, c2]
     for _label, park_ratio, slack, search in chain.CHAIN_VARIANTS:
@@ -81,3 +86,36 @@ def test_chain_sweep_only_for_rule_connected():
     result = plan_coverage(SQUARE, cfg)
     assert_complete_and_valid(result, cfg)
     assert 'chain' not in result.stats['variant']
+
+
+# 160 x 160 m at mesh 60 m: along the ring's outer edge the relays are pinned to one position per front cell, and
+# some moves of the front's lanes cannot be supported however long it waits
+WIDE = [(0.0, 0.0), (160.0, 0.0), (160.0, 160.0), (0.0, 160.0)]
+
+
+def test_chain_sweep_detours_where_waiting_frees_nothing(monkeypatch):
+    cfg = config(mesh_distance=60)
+    result = plan_coverage(WIDE, cfg)
+    assert_complete_and_valid(result, cfg)
+    assert result.stats['variant'].startswith('tether-chain')
+    # without detours the waits cannot repair the route: every chain sweep fails (351 poses with the others)
+    monkeypatch.setattr(chain, 'MAX_DETOUR', 0)
+    without = plan_coverage(WIDE, cfg)
+    assert_complete_and_valid(without, cfg)
+    assert not without.stats['variant'].startswith('tether-chain')
+    assert result.stats['total_poses'] < 0.9 * without.stats['total_poses']
+
+
+def test_beam_search_places_the_relays_better_than_the_greedy():
+    cfg = config(mesh_distance=60)
+    problem, start, reachable, level, sweeps = chain_sweeps(WIDE, cfg)
+    (c1, c2), = sweeps.candidates(level)
+    poses = {}
+    for search in ('greedy', 'beam'):
+        paths = sweeps.simulate(start, reachable, level, c1, c2, 2.0, 10, search)
+        assert set(c for p in paths for c in p) >= set(int(c) for c in reachable.nonzero()[0])
+        plan = {agent: [tuple(problem.xy[c]) + (30.0,) for c in p] for agent, p in zip(cfg.agents, paths)}
+        assert check_plan(plan, cfg, grid_size=cfg.grid_size, viewpoints=problem.xy) == []
+        poses[search] = sum(len(p) for p in paths)
+    # (measured: 304 and 291 poses before the improvement pass)
+    assert poses['beam'] < 0.97 * poses['greedy']
