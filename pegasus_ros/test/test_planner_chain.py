@@ -119,3 +119,12 @@ def test_beam_search_places_the_relays_better_than_the_greedy():
         poses[search] = sum(len(p) for p in paths)
     # (measured: 304 and 291 poses before the improvement pass)
     assert poses['beam'] < 0.97 * poses['greedy']
+
+
+def test_greedy_takes_over_where_the_beam_finds_nothing(monkeypatch):
+    cfg = config()
+    monkeypatch.setattr(chain.ChainPlanner, '_beam', lambda self, *args: None)
+    result = plan_coverage(SQUARE, cfg)
+    assert_complete_and_valid(result, cfg)
+    assert result.stats['variant'].startswith('tether-chain')
+    assert result.stats['total_poses'] <= 0.85 * 155  # the plan without the chain sweeps: 155 poses

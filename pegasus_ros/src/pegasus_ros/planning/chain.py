@@ -20,11 +20,12 @@ parked chain supports. This planner builds a plan in that order:
    (0 both move, 1 C parked for good, 2 both parked) the states from which the rest of the route can be
    supported (links at the poses and, for any timing of the moves, between both ends of every move), first to
    find the earliest indices from which C, then B, could park, then again with those (plus a slack) as
-   deadlines. A forward pass then picks the relays' moves inside those sets, one of two ways (``search``):
-   ``greedy`` takes, at every index, the feasible joint move with the most new viewpoints for the relays, a
-   relay parking once the indices left exceed ``park_ratio`` x the viewpoints left at its levels (B not while
-   viewpoints the front could not reach with both relays parked remain); ``beam`` keeps the BEAM_WIDTH best
-   partial plans by new viewpoints against poses, each with its own viewpoints left, and parks when that pays.
+   deadlines. A forward pass then picks the relays' moves inside those sets (``search``): ``beam`` keeps the
+   BEAM_WIDTH best partial plans by new viewpoints against poses, each with its own viewpoints left, and parks
+   when that pays; where it finds nothing, ``greedy`` takes, at every index, the feasible joint move with the
+   most new viewpoints for the relays, a relay parking once the indices left exceed ``park_ratio`` x the
+   viewpoints left at its levels (B not while viewpoints the front could not reach with both relays parked
+   remain).
 4. **Clean-up**: what is left is toured by the front with both relays parked (a short tour over moves that
    keep it linked, at both ends, to the station or a parked relay). Viewpoints it cannot reach so join the
    front's route for a second sweep.
@@ -63,9 +64,9 @@ MUST_WORTH = 5.0
 BEYOND_REACH = 20.0
 # (name, park_ratio: with the greedy, a relay parks once the indices left exceed this many times the viewpoints
 # left at its levels, they are then the front's clean-up; slack: indices after the earliest a relay could park
-# for good by which it must; search: the forward pass, 'greedy' or 'beam')
-CHAIN_VARIANTS = (('late', 2.0, 10, 'greedy'), ('lean', 2.0, 4, 'greedy'),
-                  ('late-beam', None, 10, 'beam'), ('lean-beam', None, 4, 'beam'))
+# for good by which it must; search: the forward pass, 'beam' (the greedy where it finds nothing) or 'greedy').
+# The greedy alone planned no better than the beam in any of 14 regions (2026-12-25), so it is only the fallback.
+CHAIN_VARIANTS = (('late', 2.0, 10, 'beam'), ('lean', 2.0, 4, 'beam'))
 
 
 class ChainPlanner(object):
@@ -586,7 +587,7 @@ class ChainPlanner(object):
                 todo[q] = False
         return path
 
-    def simulate(self, start, reachable, level, c1, c2, park_ratio, slack, search='greedy'):
+    def simulate(self, start, reachable, level, c1, c2, park_ratio, slack, search='beam'):
         """Cell paths (one per drone, each ending at its last move) of one chain sweep, or None. The viewpoints
         a first sweep leaves beyond the front's reach with both relays parked join the front's route (in the
         phase whose region holds them) for a second. The front's walks prefer cells near the station; when
@@ -663,7 +664,10 @@ class ChainPlanner(object):
         S = self.backward(route, kC + slack, kB + slack, level)
         todo = reachable.copy()
         todo[route] = False  # the front's cells are its own: a relay there would image nothing new
-        found = None if S is None else self.forward(S, route, start[rb], start[rc], level, todo, park_ratio, search)
+        found = None
+        for way in ([search, 'greedy'] if search == 'beam' else [search]):  # the greedy where the beam finds nothing
+            if found is None and S is not None:
+                found = self.forward(S, route, start[rb], start[rc], level, todo, park_ratio, way)
         if found is None:
             return None
         bs, cs = found
