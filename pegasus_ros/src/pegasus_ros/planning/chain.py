@@ -423,6 +423,7 @@ class ChainPlanner(object):
             if a0 == a1:
                 ok &= (db != stay) | (dc != stay)  # someone moves at every index
             cost = (mode < 1).astype(np.float64) + (mode < 2)
+            must_left = (left & must_cells).sum(axis=1)  # per entry (O(entries x V), not per candidate)
             parts = []
             for m in range(3):
                 w, i, j = np.nonzero(ok & (m0 <= m) & S[m, k + 1][b1, c1])
@@ -432,10 +433,9 @@ class ChainPlanner(object):
                 gain = (worth[B[pb]] * left[w, B[pb]] * (mode[w] < 2) + worth[C[pc]] * left[w, C[pc]] * (mode[w] < 1)
                         - cost[w])
                 if m == 2:  # B parks now: what its plan leaves beyond the front's reach needs a second sweep
-                    rest = left[w] & must_cells
-                    rest[np.arange(len(w)), B[pb]] = False
-                    rest[np.arange(len(w)), C[pc]] = False
-                    gain -= (mode[w] < 2) * BEYOND_REACH * rest.sum(axis=1)
+                    rest = (must_left[w] - (must_cells[B[pb]] & left[w, B[pb]])
+                            - (must_cells[C[pc]] & left[w, C[pc]]))  # (B and C on distinct cells)
+                    gain -= (mode[w] < 2) * BEYOND_REACH * rest
                 parts.append((score[w] + gain, w, pb, pc, np.full(len(w), m)))
             if not parts:
                 return None
@@ -453,7 +453,7 @@ class ChainPlanner(object):
             rows = np.arange(len(chosen))
             left[rows, B[at_b]] = False
             left[rows, C[at_c]] = False
-            history.append((parent, at_b, at_c))
+            history.append((parent.astype(np.int32), at_b.astype(np.int32), at_c.astype(np.int32)))
         e = int(np.argmax(score))
         bs, cs = [], []
         for parent, hb, hc in reversed(history):

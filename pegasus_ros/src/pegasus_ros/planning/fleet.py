@@ -68,13 +68,15 @@ def estimate_memory(V, n):
     reach sets, a shortest-path block, the per-index goal costs n x V, the improvement pass' checks over
     (indices x n x n) with their temporaries; with the tethered sweeps (n <= MAX_TETHERED) a V x V int16 block
     of distances to the support sets, and with the chain sweeps (3 drones, :mod:`.chain`) their feasible sets
-    (at most MAX_TABLE_BYTES) and the clean-up's shortest paths (float64 distances and int32 predecessors per
-    stop and viewpoint)."""
+    (at most MAX_TABLE_BYTES), the clean-up's shortest paths (float64 distances and int32 predecessors per
+    stop and viewpoint) and the beam (two sets of viewpoints left per partial plan, about 100 bytes per
+    candidate move, 12 bytes of history per partial plan and index)."""
     steps = 4 * V + 50
     tethered = 2 * V * V if n <= MAX_TETHERED else 0
     if n == 3:
-        from .chain import MAX_TABLE_BYTES
+        from .chain import BEAM_WIDTH, MAX_TABLE_BYTES
         tethered += min(MAX_TABLE_BYTES, 3 * steps * (V + 1) ** 2) + 12 * V * V
+        tethered += BEAM_WIDTH * (2 * V + 100 * 81 + 12 * steps)
     return 4 * V * V + 8 * DISTANCE_BLOCK + 16 * n * V + 96 * steps * n * n + tethered
 
 
