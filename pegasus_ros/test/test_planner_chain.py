@@ -1,6 +1,8 @@
 """The chain sweeps of the fleet planner (planning/chain.py) for 3 drones short of relays (no roscore): the
 front's route first, the two relays by dynamic programming, parked for good. The 3 x 1,000 figures come from
 benchmarks/planner_benchmark.py."""
+import itertools
+
 from pegasus_ros.planning import PlannerConfig, chain, check_plan, plan_coverage
 from pegasus_ros.planning.bounds import relay_lower_bound
 from pegasus_ros.planning.fleet import FleetPlanner
@@ -56,9 +58,10 @@ def chain_sweeps(polygon, cfg):
 def test_chain_sweep_alone_is_valid_and_covers_every_reachable_viewpoint():
     cfg = config(transition_check='any_timing')
     problem, start, reachable, level, sweeps = chain_sweeps(SQUARE, cfg)
-    (c1, c2), = sweeps.candidates(level)
-    assert level[c1] == 1 and level[c2] == 2 and problem.link[c1, c2]
-    for _label, park_ratio, slack, search in chain.CHAIN_VARIANTS:
+    pairs = sweeps.candidates(level)
+    assert len(pairs) == chain.CANDIDATES
+    for (c1, c2), (_label, park_ratio, slack, search) in itertools.product(pairs, chain.CHAIN_VARIANTS):
+        assert level[c1] == 1 and level[c2] == 2 and problem.link[c1, c2]
         paths = sweeps.simulate(start, reachable, level, c1, c2, park_ratio, slack, search)
         assert paths is not None
         assert set(c for p in paths for c in p) >= set(int(c) for c in reachable.nonzero()[0])
@@ -109,7 +112,7 @@ def test_chain_sweep_detours_where_waiting_frees_nothing(monkeypatch):
 def test_beam_search_places_the_relays_better_than_the_greedy():
     cfg = config(mesh_distance=60)
     problem, start, reachable, level, sweeps = chain_sweeps(WIDE, cfg)
-    (c1, c2), = sweeps.candidates(level)
+    c1, c2 = sweeps.candidates(level)[0]
     poses = {}
     for search in ('greedy', 'beam'):
         paths = sweeps.simulate(start, reachable, level, c1, c2, 2.0, 10, search)
@@ -117,7 +120,7 @@ def test_beam_search_places_the_relays_better_than_the_greedy():
         plan = {agent: [tuple(problem.xy[c]) + (30.0,) for c in p] for agent, p in zip(cfg.agents, paths)}
         assert check_plan(plan, cfg, grid_size=cfg.grid_size, viewpoints=problem.xy) == []
         poses[search] = sum(len(p) for p in paths)
-    # (measured: 304 and 291 poses before the improvement pass)
+    # (measured: 308 and 293 poses before the improvement pass)
     assert poses['beam'] < 0.97 * poses['greedy']
 
 

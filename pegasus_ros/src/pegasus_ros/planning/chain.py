@@ -48,12 +48,12 @@ MAX_TABLE_BYTES = 48 * 1024 * 1024  # the backward pass' feasible sets (3 modes 
 MAX_WAITS = 6  # waits of the front inserted before one of its moves at most (a quarter of the route in all)
 MAX_DETOUR = 6  # cells of a detour the front flies instead when waiting does not help
 DETOUR_BREADTH = 50  # partial detours followed per length (the cells nearer the station first)
-CANDIDATES = 1  # (c1, c2) pairs tried (more cost about 1 s each on 1,000 viewpoints and did not help)
+CANDIDATES = 2  # (c1, c2) pairs tried (the second, often the mirror image: keyhole 456 -> 435; a third: no gain)
 NEW = 10.0  # worth of a relay's new viewpoint
 WASTE = 3.0  # a relay that hovers or revisits before it parks
 PULL = 0.3  # per cell of a moving relay's distance to the nearest viewpoint left at its levels
 PARKING = 1000.0  # a relay parks when it should (see park_ratio), and not before unless nothing else is valid
-BEAM_WIDTH = 300  # partial plans the beam keeps per index (600 or 1,000 did no better on the 3 x 1,000 square)
+BEAM_WIDTH = 200  # partial plans the beam keeps per index (3 x 1,000 square: 100-200 plan 478-480, 300 484, 1,000 487)
 BEAM_PER_STATE = 4  # of them at most this many with the relays on the same cells in the same mode
 CLEAN_UP_WORTH = 1.1  # poses a relay's new viewpoint saves: the front's clean-up tour takes about 1.1 a viewpoint
 # a viewpoint the front cannot reach once both relays are parked is left to a second sweep unless a relay images
