@@ -58,8 +58,8 @@ BEAM_PER_STATE = 4  # of them at most this many with the relays on the same cell
 CLEAN_UP_WORTH = 1.1  # poses a relay's new viewpoint saves: the front's clean-up tour takes about 1.1 a viewpoint
 # a viewpoint the front cannot reach once both relays are parked is left to a second sweep unless a relay images
 # it: the beam counts it MUST_WORTH more when a relay does (5: 484 poses on the 3 x 1,000 square and 456 on the
-# keyhole, 491 and 463 without), and BEYOND_REACH against B's parking for each one left (without it no entry
-# survived: none imaged them all)
+# keyhole, 491 and 463 without, measured with a beam of 300 and one parking pair), and BEYOND_REACH against B's
+# parking for each one left (without it no entry survived: none imaged them all)
 MUST_WORTH = 5.0
 BEYOND_REACH = 20.0
 # (name, park_ratio: with the greedy, a relay parks once the indices left exceed this many times the viewpoints
