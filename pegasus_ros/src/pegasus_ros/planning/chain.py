@@ -446,7 +446,6 @@ class ChainPlanner(object):
             first = np.searchsorted(state[order], state[order])
             order = order[np.arange(len(order)) - first < BEAM_PER_STATE]
             chosen = order[np.argsort(-s[order], kind='stable')[:BEAM_WIDTH]]
-            chosen = np.asarray(chosen)
             parent = w[chosen]
             at_b, at_c, mode, score = pb[chosen], pc[chosen], m[chosen], s[chosen]
             left = left[parent]
