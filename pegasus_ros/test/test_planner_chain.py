@@ -3,6 +3,8 @@ front's route first, the two relays by dynamic programming, parked for good. The
 benchmarks/planner_benchmark.py."""
 import itertools
 
+import numpy as np
+
 from pegasus_ros.planning import PlannerConfig, chain, check_plan, plan_coverage
 from pegasus_ros.planning.bounds import relay_lower_bound
 from pegasus_ros.planning.fleet import FleetPlanner
@@ -131,3 +133,46 @@ def test_greedy_takes_over_where_the_beam_finds_nothing(monkeypatch):
     assert_complete_and_valid(result, cfg)
     assert result.stats['variant'].startswith('tether-chain')
     assert result.stats['total_poses'] <= 0.85 * 155  # the plan without the chain sweeps: 155 poses
+
+
+
+def test_relay_reach_over_the_whole_table_matches_state_by_state():
+    # the repair's step goes over the whole (B x C) table when the relay states are many (DENSE_SHARE); from the
+    # same states both ways must reach the same states, for front moves all over the region and tables from
+    # nearly empty to full
+    cfg = config(mesh_distance=60)
+    problem, start, reachable, level, sweeps = chain_sweeps(WIDE, cfg)
+    reach = chain.RelayReach(problem.link, *sweeps._tables(level), sweeps.nearC)
+    rng = np.random.default_rng(5)
+    front = np.nonzero(level > 0)[0]
+    compared = reached = 0
+    for a in rng.choice(front, 60, replace=False):
+        for a1 in set(int(q) for q in problem.neighbour_array[a] if q >= 0 and level[q] > 0):
+            F = np.zeros((reach.nb + 1, reach.nc + 1), dtype=bool)
+            F[:reach.nb, :reach.nc] = rng.random((reach.nb, reach.nc)) < rng.choice([0.002, 0.05, 0.5, 1.0])
+            reach.many = 10 ** 9  # state by state
+            by_state = reach.advance(F, int(a), a1)
+            reach.many = -1  # over the whole table
+            by_table = reach.advance(F, int(a), a1)
+            assert np.array_equal(by_state, by_table)
+            compared += 1
+            reached += int(by_state.any())
+    assert compared > 300 and reached > 100
+
+
+def test_repair_over_the_whole_table_matches_the_repair_state_by_state(monkeypatch):
+    # the repair's step goes over the whole (B x C) table when the relay states are many (DENSE_SHARE); both ways
+    # must give the same route, waits and detours included
+    cfg = config(mesh_distance=60)
+    problem, start, reachable, level, sweeps = chain_sweeps(WIDE, cfg)
+    routes = {}
+    for share in (1, 10 ** 9):  # never, always over the whole table
+        monkeypatch.setattr(chain, 'DENSE_SHARE', share)
+        routes[share] = []
+        for c1, c2 in sweeps.candidates(level):
+            groups, regions = sweeps.groups(level, c1, c2), sweeps.regions(level, c1, c2)
+            route, _firsts = sweeps.route(start[0], groups, regions)
+            repaired = sweeps.repair(route, start[1], start[2], level)
+            assert repaired is not None and len(repaired) > len(route)  # it inserted waits or detours
+            routes[share].append(repaired)
+    assert routes[1] == routes[10 ** 9]

@@ -44,8 +44,9 @@ from .fleet import paths_from_frames, swaps_or_crosses
 from .model import MOVES, STAY
 from .tether import short_tour
 
-MAX_TABLE_BYTES = 48 * 1024 * 1024  # the backward pass' feasible sets (3 modes x T x |B| x |C| booleans)
+MAX_TABLE_BYTES = 128 * 1024 * 1024  # the backward pass' feasible sets (3 modes x T x |B| x |C| booleans)
 MAX_WAITS = 6  # waits of the front inserted before one of its moves at most (a quarter of the route in all)
+DENSE_SHARE = 32  # a step of the repair goes over the whole (B x C) table beyond 1 / DENSE_SHARE of it in states
 MAX_DETOUR = 6  # cells of a detour the front flies instead when waiting does not help
 DETOUR_BREADTH = 50  # partial detours followed per length (the cells nearer the station first)
 CANDIDATES = 2  # (c1, c2) pairs tried (the second, often the mirror image: keyhole 456 -> 435; a third: no gain)
@@ -235,34 +236,11 @@ class ChainPlanner(object):
         its next move (forward reachability over (B's cell, C's cell)), and after MAX_WAITS of them a detour of
         up to MAX_DETOUR cells instead (where the relays are pinned, e.g. along the ring's outer edge, waiting
         frees nothing); None when neither helps or beyond a quarter of the route in waits."""
-        fp = self.fp
-        B, C, moveB, moveC, LBC = self._tables(level)
-        nb, nc = len(B), len(C)
-        linkB = np.zeros((fp.V, nb + 1), dtype=bool)
-        linkB[:, :nb] = fp.link[:, B]
-        posC = {int(c): i for i, c in enumerate(C)}
-        sb, sc = np.nonzero(B == b0)[0], np.nonzero(C == c0)[0]
-        if len(sb) == 0 or len(sc) == 0:
+        reach = RelayReach(self.fp.link, *self._tables(level), self.nearC)
+        F = reach.start(route[0], b0, c0)
+        if F is None:
             return None
-        F = np.zeros((nb + 1, nc + 1), dtype=bool)
-        F[sb[0], sc[0]] = bool(linkB[route[0], sb[0]] and LBC[sb[0], sc[0]] and route[0] != c0)
-        if not F.any():
-            return None
-
-        def advance(F, a, a1):
-            """The relay states reachable from the states F while the front moves from a to a1 (over the few
-            states F holds: B's and C's moves from each)."""
-            b, c = np.nonzero(F[:nb, :nc] & linkB[a1][:nb, None])  # B's old cell linked to the front's new one
-            b1 = moveB[b][:, :, None]  # (state, B's move, C's move)
-            c1 = moveC[c][:, None, :]
-            ok = LBC[b1, c[:, None, None]] & LBC[b[:, None, None], c1] & LBC[b1, c1] & (linkB[a1] & linkB[a])[b1]
-            if a1 in posC:
-                ok &= c1 != posC[a1]
-            nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
-            b1, c1 = np.broadcast_arrays(b1, c1)
-            nxt[b1[ok], c1[ok]] = True
-            return nxt
-
+        advance = reach.advance
         route = list(route)
         k, waits, total = 0, 0, 0
         limit = len(route) // 4 + MAX_WAITS  # waits in all at most
@@ -680,3 +658,67 @@ class ChainPlanner(object):
         paths[front] = tail
         paths[rb], paths[rc] = paths_from_frames(list(zip(bs, cs)))
         return paths, todo
+
+
+class RelayReach(object):
+    """Forward reachability of the relays' states (B's position, C's position in the B and C cell sets) along
+    the front's moves, as (|B| + 1) x (|C| + 1) boolean tables (the last row and column: padding, never held)."""
+
+    def __init__(self, link, B, C, moveB, moveC, LBC, nearC):
+        self.B, self.C, self.moveB, self.moveC, self.LBC, self.nearC = B, C, moveB, moveC, LBC, nearC
+        self.nb, self.nc = len(B), len(C)
+        self.linkB = np.zeros((link.shape[0], self.nb + 1), dtype=bool)  # front's cell -> B's position linked
+        self.linkB[:, :self.nb] = link[:, B]
+        self.posC = {int(c): i for i, c in enumerate(C)}
+        self.many = self.nb * self.nc // DENSE_SHARE
+
+    def start(self, a0, b0, c0):
+        """The table holding the start state, or None when the drones' start cells do not form the chain."""
+        sb, sc = np.nonzero(self.B == b0)[0], np.nonzero(self.C == c0)[0]
+        if len(sb) == 0 or len(sc) == 0 or not (self.linkB[a0, sb[0]] and self.LBC[sb[0], sc[0]] and a0 != c0):
+            return None
+        F = np.zeros((self.nb + 1, self.nc + 1), dtype=bool)
+        F[sb[0], sc[0]] = True
+        return F
+
+    def advance(self, F, a, a1):
+        """The states reachable from the states F while the front moves from a to a1 (links at the new poses
+        and, for any timing of the moves, between both ends of every move): from each state held, or over the
+        whole table when they are many (more than 1 / DENSE_SHARE of it)."""
+        nb, nc = self.nb, self.nc
+        G = F[:nb, :nc] & self.linkB[a1][:nb, None]  # B's old cell linked to the front's new one
+        b, c = np.nonzero(G)
+        if len(b) > self.many:
+            return self.advance_table(G, a, a1)
+        LBC = self.LBC
+        b1, c1 = self.moveB[b], self.moveC[c]  # (state, move)
+        # each relay's move alone first (linked to the other's old cell, B to the front before and after),
+        # then the new cells together for the pairs of moves left
+        ok_b = LBC[b1, c[:, None]] & (self.linkB[a1] & self.linkB[a])[b1]
+        ok_c = LBC[b[:, None], c1]
+        if a1 in self.posC:
+            ok_c &= c1 != self.posC[a1]
+        s, i, j = np.nonzero(ok_b[:, :, None] & ok_c[:, None, :])
+        new_b, new_c = b1[s, i], c1[s, j]
+        both = LBC[new_b, new_c]
+        nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
+        nxt[new_b[both], new_c[both]] = True
+        return nxt
+
+    def advance_table(self, G, a, a1):
+        """advance over the whole table (G: the states held whose B is linked to the front's new cell): per move
+        of B the new cells b1 whose old cell (b1's neighbour) held a state with C's old cell linked to b1, then
+        some move of C (one product with C's move matrix, symmetric) whose new cell is linked to B's old cell."""
+        nb, nc, LBC = self.nb, self.nc, self.LBC
+        G = np.vstack([G, np.zeros((1, nc), dtype=bool)])  # the padding row: B off its cells, no state
+        out = np.zeros((nb, nc), dtype=bool)
+        for db in range(self.moveB.shape[1]):
+            old_b = self.moveB[:, db]  # per new cell b1 of B, the old cell b with b1 among b's moves
+            moved_b = (G[old_b] & LBC[:nb, :nc]).astype(np.float32)  # (b1, C's old cell)
+            out |= ((moved_b @ self.nearC) > 0) & LBC[old_b, :nc]
+        out &= LBC[:nb, :nc] & (self.linkB[a1] & self.linkB[a])[:nb, None]
+        if a1 in self.posC:
+            out[:, self.posC[a1]] = False
+        nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
+        nxt[:nb, :nc] = out
+        return nxt
