@@ -96,6 +96,10 @@ SCENARIOS = {
     'F8-corridor10': (CORRIDOR, dict(FLEET, agents=drones(10)), None, (None, 10.0, None)),
     'F9-corridor3': (CORRIDOR, dict(FLEET, agents=drones(3)), None, (None, 5.0, None)),
     'F10-U10': (U_REGION, dict(FLEET, agents=drones(10)), None, (None, 10.0, None)),
+    # three drones short of relays at longer mesh ranges (the chain sweeps' tables grow as the range^4)
+    'F11-3x-mesh90': (square(260, 260), dict(FLEET, agents=drones(3), mesh_distance=90), None, (None, None, None)),
+    'F12-3x-mesh120': (square(400, 400), dict(FLEET, agents=drones(3), mesh_distance=120), None,
+                       (None, None, None)),
 }
 ORIGINAL = ('real', 'sim3', 'sim3-55', 'sim3_pA', 'big75-orig', 'big40-orig')
 for _name in ORIGINAL:  # the original planned every drone at one height: reproduce its figures

@@ -176,3 +176,35 @@ def test_repair_over_the_whole_table_matches_the_repair_state_by_state(monkeypat
             assert repaired is not None and len(repaired) > len(route)  # it inserted waits or detours
             routes[share].append(repaired)
     assert routes[1] == routes[10 ** 9]
+
+
+def test_backward_feasible_sets_follow_their_recursion():
+    # S[mode, k] from S[:, k + 1] state by state, as the backward pass defines it (modes: 0 both relays move,
+    # 1 C parked, 2 both parked), on the chain sweep's own route with its parking deadlines
+    cfg = config()
+    problem, start, reachable, level, sweeps = chain_sweeps(SQUARE, cfg)
+    c1, c2 = sweeps.candidates(level)[0]
+    sweeps.after, sweeps.level = (problem.station_ok | problem.link[c1] | problem.link[c2]) & (level > 0), level
+    route, kC, kB = sweeps._route_and_parking(start[0], start[1], start[2], sweeps.groups(level, c1, c2),
+                                              sweeps.regions(level, c1, c2), level)
+    kC, kB = kC + 4, kB + 4
+    S = sweeps.backward(route, kC, kB, level)
+    B, C, moveB, moveC, LBC = sweeps._tables(level)
+    link = problem.link
+    rng = np.random.default_rng(3)
+    held = 0
+    for k in sorted(set(rng.choice(len(route) - 1, 12, replace=False)) | {kC - 1, kB - 1}):
+        a0, a1 = route[k], route[k + 1]
+        for b, c in itertools.product(range(len(B)), range(len(C))):
+            valid = link[a0, B[b]] and LBC[b, c] and C[c] != a0
+            moves_b = [b1 for b1 in moveB[b] if b1 < len(B) and link[a0, B[b1]] and LBC[b1, c]]
+            nxt = S[:, k + 1]
+            expected = [
+                valid and link[a1, B[b]] and k < kC and any(
+                    LBC[b, c1] and nxt[:, b1, c1].any() for b1 in moves_b for c1 in moveC[c] if c1 < len(C)),
+                valid and link[a1, B[b]] and k < kB and any(nxt[1:, b1, c].any() for b1 in moves_b),
+                valid and bool(nxt[2, b, c]),
+            ]
+            assert list(S[:, k, b, c]) == expected, (k, b, c)
+            held += sum(expected)
+    assert held > 100

@@ -322,18 +322,22 @@ class ChainPlanner(object):
                 reach1 = S[1, k + 1] | S[2, k + 1]
                 reach0 = S[0, k + 1] | reach1
                 keep = valid & LA[k + 1][:, None]
-                one = np.zeros((nb + 1, nc + 1), dtype=bool)
-                zero = np.zeros((nb + 1, nc + 1), dtype=bool)
-                for db in range(moveB.shape[1] if k < kB else 0):
-                    b1 = moveB[:, db]
-                    gate = LA[k][b1][:, None] & LBC[b1]  # (nb, nc+1): B's new cell linked to the front before, to C
-                    one[:nb] |= gate & reach1[b1]
+                # only B's cells linked to the front at k and k + 1 can hold a state: the moves from those rows
+                rows = np.nonzero(LA[k, :nb] & LA[k + 1, :nb])[0]
+                one = np.zeros((len(rows), nc + 1), dtype=bool)
+                zero = np.zeros((len(rows), nc + 1), dtype=bool)
+                for db in range(moveB.shape[1] if k < kB and len(rows) else 0):
+                    b1 = moveB[rows, db]
+                    gate = LA[k][b1][:, None] & LBC[b1]  # B's new cell linked to the front before, to C
+                    one |= gate & reach1[b1]
                     if k >= kC:
                         continue  # mode 0 is over: C is parked
-                    W = (LBC[:nb, :nc] & reach0[b1][:, :nc]).astype(np.float32)  # (B's old cell, C's new cell)
-                    zero[:nb, :nc] |= gate[:, :nc] & ((W @ self.nearC) > 0)
-                S[1, k] = keep & one & (k < kB)
-                S[0, k] = keep & zero & (k < kC)
+                    W = (LBC[rows, :nc] & reach0[b1][:, :nc]).astype(np.float32)  # (B's old cell, C's new cell)
+                    zero[:, :nc] |= gate[:, :nc] & ((W @ self.nearC) > 0)
+                if k < kB:
+                    S[1, k, rows] = keep[rows] & one
+                if k < kC:
+                    S[0, k, rows] = keep[rows] & zero
         return S
 
     def _fits(self, indices, level):
@@ -711,14 +715,15 @@ class RelayReach(object):
         some move of C (one product with C's move matrix, symmetric) whose new cell is linked to B's old cell."""
         nb, nc, LBC = self.nb, self.nc, self.LBC
         G = np.vstack([G, np.zeros((1, nc), dtype=bool)])  # the padding row: B off its cells, no state
-        out = np.zeros((nb, nc), dtype=bool)
+        rows = np.nonzero((self.linkB[a1] & self.linkB[a])[:nb])[0]  # B's new cells linked to the front, both ends
+        out = np.zeros((len(rows), nc), dtype=bool)
         for db in range(self.moveB.shape[1]):
-            old_b = self.moveB[:, db]  # per new cell b1 of B, the old cell b with b1 among b's moves
-            moved_b = (G[old_b] & LBC[:nb, :nc]).astype(np.float32)  # (b1, C's old cell)
+            old_b = self.moveB[rows, db]  # per new cell b1 of B, the old cell b with b1 among b's moves
+            moved_b = (G[old_b] & LBC[rows, :nc]).astype(np.float32)  # (b1, C's old cell)
             out |= ((moved_b @ self.nearC) > 0) & LBC[old_b, :nc]
-        out &= LBC[:nb, :nc] & (self.linkB[a1] & self.linkB[a])[:nb, None]
+        out &= LBC[rows, :nc]
         if a1 in self.posC:
             out[:, self.posC[a1]] = False
         nxt = np.zeros((nb + 1, nc + 1), dtype=bool)
-        nxt[:nb, :nc] = out
+        nxt[rows, :nc] = out
         return nxt
