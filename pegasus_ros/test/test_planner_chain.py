@@ -10,7 +10,7 @@ from pegasus_ros.planning.bounds import relay_lower_bound
 from pegasus_ros.planning.fleet import FleetPlanner
 from pegasus_ros.planning.geometry import generate_viewpoints
 from pegasus_ros.planning.model import CoverageProblem
-from pegasus_ros.planning.planner import start_cells
+from pegasus_ros.planning.planner import PER_DRONE_STATION_LINKS, start_cells
 
 SQUARE = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)]
 
@@ -208,3 +208,24 @@ def test_backward_feasible_sets_follow_their_recursion():
             assert list(S[:, k, b, c]) == expected, (k, b, c)
             held += sum(expected)
     assert held > 100
+
+
+def test_chain_sweep_gives_the_station_link_to_a_drone_that_has_it(monkeypatch):
+    # at the controller's staggered heights (altitude_step 2 m) the one-height plan breaks and the plan with each
+    # drone's station links from its own height is kept: only the lowest drone reaches every hop-1 cell from the
+    # station, so C, the chain's station link, must be that drone
+    cfg = config(altitude_step=2.0)
+    result = plan_coverage(SQUARE, cfg)
+    assert_complete_and_valid(result, cfg)
+    assert result.stats['altitude_model'] == PER_DRONE_STATION_LINKS
+    assert result.stats['variant'].startswith('tether-chain')  # (104 poses for the 71 reachable viewpoints)
+
+    def nearest_first(self, start, first):  # the roles without that rule: the checker refuses every chain sweep
+        front = min(range(len(start)), key=lambda a: (int(self.fp.dist[start[a], first].min()), a))
+        return (front,) + tuple(a for a in range(len(start)) if a != front)
+
+    monkeypatch.setattr(chain.ChainPlanner, 'roles', nearest_first)
+    without = plan_coverage(SQUARE, cfg)
+    assert_complete_and_valid(without, cfg)
+    assert not without.stats['variant'].startswith('tether-chain')  # (the tethered sweeps: 128 poses)
+    assert result.stats['total_poses'] < 0.9 * without.stats['total_poses']

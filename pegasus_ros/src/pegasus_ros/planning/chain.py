@@ -524,12 +524,13 @@ class ChainPlanner(object):
         return bs, cs
 
     # -- clean-up and the whole run ----------------------------------------------------------------------
-    def clean_up(self, path, fixed, todo):
+    def clean_up(self, path, fixed, todo, station):
         """The front's path extended over the viewpoints left, with the relays parked at ``fixed``, in the order
         of a short tour (:func:`.tether.short_tour`) over moves that keep it linked, at both ends, to the station
-        or to one parked relay; the viewpoints it cannot reach so are left."""
+        (``station``: the front's station links) or to one parked relay; the viewpoints it cannot reach so are
+        left."""
         fp = self.fp
-        link, station = fp.link, fp.station
+        link = fp.link
         anchors = [int(f) for f in fixed]
         todo = todo.copy()
         todo[anchors] = False
@@ -574,8 +575,7 @@ class ChainPlanner(object):
         phase whose region holds them) for a second. The front's walks prefer cells near the station; when
         that leaves reachable viewpoints uncovered, the sweep is made again with walks without that
         preference (on a 200 x 200 m square at mesh 75 and 20 m, one height: 348 of 349 against all)."""
-        link = self.fp.link
-        self.after = (self.fp.station | link[c1] | link[c2]) & (level > 0)  # the front's reach, both parked
+        self.parking = (c1, c2)
         self.level = level
         total = int(reachable.sum())
         best = None
@@ -609,6 +609,29 @@ class ChainPlanner(object):
             groups[0] |= left & ~regions[1]
         return best
 
+    def roles(self, start, first):
+        """(front, B, C) among the drones: the front the one nearest to the cells ``first``, unless C, the
+        station's link, needs it: C must have every station link the hop levels assume (the union over the
+        drones; with each drone's station links from its own height, the lowest drone's)."""
+        fp = self.fp
+        n = len(start)
+        full = [a for a in range(n) if (fp.problem.station_by_agent[:, a] >= fp.station).all()]
+
+        def nearest(drones):
+            return min(drones, key=lambda a: (int(fp.dist[start[a], first].min()), a))
+
+        front = nearest(range(n))
+        rb, rc = [a for a in range(n) if a != front]
+        if full and rc not in full:
+            if rb in full:
+                rb, rc = rc, rb
+            else:  # only the front has them all: it is C, and the nearer of the two others the front
+                others = [rb, rc]
+                rc = front
+                front = nearest(others)
+                rb = [a for a in others if a != front][0]
+        return front, rb, rc
+
     def _route_and_parking(self, a0, b0, c0, groups, regions, level):
         """(the front's route with its waits, the earliest indices from which C, then B, can park for good) or
         None."""
@@ -632,9 +655,10 @@ class ChainPlanner(object):
         first = np.nonzero(groups[0])[0]
         if len(first) == 0:
             first = np.nonzero(groups[1] | groups[2])[0]
-        dist = self.fp.dist
-        front = min(range(n), key=lambda a: (int(dist[start[a], first].min()), a))
-        rb, rc = [a for a in range(n) if a != front]
+        front, rb, rc = self.roles(start, first)
+        c1, c2 = self.parking
+        station = self.fp.problem.station_by_agent[:, front]  # the front's own station links
+        self.after = (station | self.fp.link[c1] | self.fp.link[c2]) & (level > 0)  # its reach, both parked
         key = (tuple(int(c) for c in start), bool(self.walk_radius.any()),
                b''.join(g.tobytes() for g in list(groups) + list(regions)))
         if key not in self.routes:  # the same for every variant: computed once
@@ -656,7 +680,7 @@ class ChainPlanner(object):
         todo[route] = False
         todo[bs] = False
         todo[cs] = False
-        tail = self.clean_up(route, (bs[-1], cs[-1]), todo)
+        tail = self.clean_up(route, (bs[-1], cs[-1]), todo, station)
         todo[tail] = False
         paths = [None] * n
         paths[front] = tail
