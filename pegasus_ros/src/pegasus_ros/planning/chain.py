@@ -13,7 +13,8 @@ parked chain supports. This planner builds a plan in that order:
    along rays from the station, the angle advancing one cell at a time, so that the relays' support moves
    slowly), walked along shortest grid paths inside the region the parked relays support, preferring cells
    not yet seen, then cells near the station (again without the latter if that leaves viewpoints uncovered).
-3. **The relays** (B at hop <= 2, C at hop 1, the chain station - C - B - front) by dynamic programming over
+3. **The relays** (B at hop <= 2, C at hop 1, the chain station - C - B - front; C a drone with every station
+   link the hop levels assume, :meth:`ChainPlanner.roles`) by dynamic programming over
    (B's cell, C's cell): a forward pass inserts waits of the front where no relay positions reachable so far
    support its next move, or, where waiting frees nothing (the relays pinned, as along the ring's outer edge),
    a detour of up to MAX_DETOUR cells, nearer the station first; a backward pass computes per index and mode
