@@ -46,9 +46,10 @@ def test_chain_sweep_parks_both_relays_and_beats_the_tethered_sweep(monkeypatch)
     assert 83 <= result.stats['total_poses'] < 0.85 * without.stats['total_poses']
 
 
-def chain_sweeps(polygon, cfg):
+def chain_sweeps(polygon, cfg, per_drone_station=False):
     """(problem, start cells, reachable, hop levels, ChainPlanner) as the fleet planner sets them up."""
-    problem = CoverageProblem(generate_viewpoints(polygon, cfg.grid_size, max_cells=cfg.max_cells), cfg)
+    problem = CoverageProblem(generate_viewpoints(polygon, cfg.grid_size, max_cells=cfg.max_cells), cfg,
+                              per_drone_station=per_drone_station)
     start = start_cells(problem, [])
     reachable = problem.reachable_cells()
     planner = FleetPlanner(problem, cfg)
@@ -229,3 +230,20 @@ def test_chain_sweep_gives_the_station_link_to_a_drone_that_has_it(monkeypatch):
     assert_complete_and_valid(without, cfg)
     assert not without.stats['variant'].startswith('tether-chain')  # (the tethered sweeps: 128 poses)
     assert result.stats['total_poses'] < 0.9 * without.stats['total_poses']
+
+
+
+def test_roles_give_c_to_the_only_drone_with_every_station_link():
+    # each drone's station links from its own height: only drone 0, the lowest, has them all. When it is also
+    # the nearest to the front's first target it is C nonetheless, and the nearer of the others is the front
+    cfg = config(altitude_step=2.0)
+    problem, start, reachable, level, sweeps = chain_sweeps(SQUARE, cfg, per_drone_station=True)
+    links = problem.station_by_agent.sum(axis=0)
+    assert links[0] > links[1] >= links[2]
+    front, b, c = sweeps.roles(start, np.array([start[0]]))
+    assert c == 0
+    nearer = min((1, 2), key=lambda a: (int(sweeps.fp.dist[start[a], start[0]]), a))
+    assert (front, b) == (nearer, 3 - nearer)
+    # at one height every drone has them all: the nearest is the front, C the last of the others
+    problem, start, reachable, level, sweeps = chain_sweeps(SQUARE, config())
+    assert sweeps.roles(start, np.array([start[0]])) == (0, 1, 2)
