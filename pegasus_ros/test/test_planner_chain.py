@@ -232,7 +232,6 @@ def test_chain_sweep_gives_the_station_link_to_a_drone_that_has_it(monkeypatch):
     assert result.stats['total_poses'] < 0.9 * without.stats['total_poses']
 
 
-
 def test_roles_give_c_to_the_only_drone_with_every_station_link():
     # each drone's station links from its own height: only drone 0, the lowest, has them all. When it is also
     # the nearest to the front's first target it is C nonetheless, and the nearer of the others is the front
