@@ -95,9 +95,11 @@ class MeshTest(unittest.TestCase):
         wait_until(lambda: self.gcs[0].reachable(), 30, 'a reply from uav0 at 30 m')
         ignored = self.mesh.fresh_statistics()['ignored_poses']['uav0']
         self.mesh.move('uav0', 500.0, frame='map')
+        wait_until(lambda: self.mesh.fresh_statistics()['ignored_poses']['uav0'] >= ignored + 1, 10,
+                   'the emulator to ignore the pose in another frame')
         self.mesh.move('uav0', float('nan'))
         wait_until(lambda: self.mesh.fresh_statistics()['ignored_poses']['uav0'] >= ignored + 2, 10,
-                   'the emulator to ignore the two bad poses')
+                   'the emulator to ignore the pose that is not finite')
         self.assertEqual(self.mesh.statistics['positions']['uav0'], [30.0, 0.0, 0.0])
         answered = [self.gcs[0].round_trip(timeout=1.0) for _ in range(5)]
         self.assertTrue(all(answered), 'uav0 moved on a bad pose: %r' % answered)

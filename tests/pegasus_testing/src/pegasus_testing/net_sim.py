@@ -83,7 +83,8 @@ class Mesh:
     """The test's view of the emulator: drone poses, readiness, statistics."""
 
     def __init__(self, drones, emulator='/pegasus_net_sim'):
-        self.pose_pubs = {d: rospy.Publisher('/%s/ground_truth/pose' % d, PoseStamped, queue_size=1, latch=True)
+        # a queue of one would drop a pose published right after another before it is sent
+        self.pose_pubs = {d: rospy.Publisher('/%s/ground_truth/pose' % d, PoseStamped, queue_size=10, latch=True)
                           for d in drones}
         self.statistics = None
         self.statistics_count = 0
