@@ -143,7 +143,7 @@ def test_relay_reach_over_the_whole_table_matches_state_by_state():
     # nearly empty to full
     cfg = config(mesh_distance=60)
     problem, start, reachable, level, sweeps = chain_sweeps(WIDE, cfg)
-    reach = chain.RelayReach(problem.link, *sweeps._tables(level), sweeps.nearC)
+    reach = chain.RelayReach(problem.link, *sweeps._tables(level))
     rng = np.random.default_rng(5)
     front = np.nonzero(level > 0)[0]
     compared = reached = 0
@@ -190,7 +190,7 @@ def test_backward_feasible_sets_follow_their_recursion():
                                               sweeps.regions(level, c1, c2), level)
     kC, kB = kC + 4, kB + 4
     S = sweeps.backward(route, kC, kB, level)
-    B, C, moveB, moveC, LBC = sweeps._tables(level)
+    B, C, moveB, moveC, LBC = sweeps._tables(level)[:5]
     link = problem.link
     rng = np.random.default_rng(3)
     held = 0

@@ -203,12 +203,12 @@ class ChainPlanner(object):
 
     # -- the relays -------------------------------------------------------------------------------------
     def _tables(self, level):
-        """(B's cells, C's cells, their move tables as positions, B-C links), computed once per hop-level table."""
+        """(B's cells, C's cells, their move tables as positions, B-C links, C's move matrix), computed once per
+        hop-level table."""
         key = level.tobytes()
         if key not in self.tables:
             self.tables[key] = self._build_tables(level)
-        B, C, moveB, moveC, LBC, self.nearC = self.tables[key]
-        return B, C, moveB, moveC, LBC
+        return self.tables[key]
 
     def _build_tables(self, level):
         fp = self.fp
@@ -237,7 +237,7 @@ class ChainPlanner(object):
         its next move (forward reachability over (B's cell, C's cell)), and after MAX_WAITS of them a detour of
         up to MAX_DETOUR cells instead (where the relays are pinned, e.g. along the ring's outer edge, waiting
         frees nothing); None when neither helps or beyond a quarter of the route in waits."""
-        reach = RelayReach(self.fp.link, *self._tables(level), self.nearC)
+        reach = RelayReach(self.fp.link, *self._tables(level))
         F = reach.start(route[0], b0, c0)
         if F is None:
             return None
@@ -301,7 +301,7 @@ class ChainPlanner(object):
         latest and B from kB; None when the tables would exceed MAX_TABLE_BYTES."""
         fp = self.fp
         T = len(route) - 1
-        B, C, moveB, moveC, LBC = self._tables(level)
+        B, C, moveB, moveC, LBC, nearC = self._tables(level)
         nb, nc = len(B), len(C)
         if not self._fits(T + 1, level):
             return None
@@ -334,7 +334,7 @@ class ChainPlanner(object):
                     if k >= kC:
                         continue  # mode 0 is over: C is parked
                     W = (LBC[rows, :nc] & reach0[b1][:, :nc]).astype(np.float32)  # (B's old cell, C's new cell)
-                    zero[:, :nc] |= gate[:, :nc] & ((W @ self.nearC) > 0)
+                    zero[:, :nc] |= gate[:, :nc] & ((W @ nearC) > 0)
                 if k < kB:
                     S[1, k, rows] = keep[rows] & one
                 if k < kC:
@@ -349,7 +349,7 @@ class ChainPlanner(object):
     def forward(self, S, route, b0, c0, level, todo, park_ratio, search='greedy'):
         """B's and C's cells index by index along ``route`` from (b0, c0) inside the feasible sets ``S``, by the
         ``search`` 'greedy' or 'beam', or None when the start is not in them."""
-        B, C, moveB, moveC, LBC = self._tables(level)
+        B, C, moveB, moveC, LBC = self._tables(level)[:5]
         nb = len(B)
         LA = np.zeros((len(route), nb + 1), dtype=bool)
         LA[:, :nb] = self.fp.link[np.ix_(np.asarray(route, dtype=np.int64), B)]
