@@ -169,3 +169,51 @@ def test_the_check_finds_a_restated_default(tmp_path):
     assert sorted(restated_defaults(str(path))) == [
         ('agents', 'pegasus_planner.py', '[uav0, uav1, uav2]'), ('agents_hover_height', 'pegasus_planner.py', '20'),
         ('grid_size', 'pegasus_planner.py', '10'), ('heartbeat_timeout', 'pegasus_commander.py', '15')]
+
+
+SET_BY_THE_NODE = re.compile(r'set by the node|set at the end')
+
+
+def readme_parameters(text, executable):
+    """(parameters, results) named ``~name`` in the Parameters tables of ``executable``'s section (``### name``)
+    of a package README; results are the rows the node sets itself (default "set by the node" or "set at the
+    end"). None when the README has no section for it."""
+    section = re.search(r'^### %s\n(.*?)(?=^##? |^### |\Z)' % re.escape(executable), text, re.M | re.S)
+    if section is None:
+        return None
+    parameters, results = set(), set()
+    for table in re.findall(r'^#### Parameters\n(.*?)(?=^#### |\Z)', section.group(1), re.M | re.S):
+        for line in table.splitlines():
+            cells = line.split('|')
+            if not line.startswith('|') or len(cells) < 3:
+                continue
+            names = set(re.findall(r'`~([\w/]+)`', cells[1]))
+            (results if SET_BY_THE_NODE.search('|'.join(cells[2:])) else parameters).update(names)
+    return parameters, results
+
+
+@pytest.mark.parametrize('package, executable', sorted(node_modules()), ids=lambda value: value)
+def test_every_node_parameter_is_in_its_package_readme(package, executable):
+    names = set()
+    for parameters in node_parameter_sets(package, executable):
+        names.update(parameters.parameter_names())
+        names.update(f[1:] for fallbacks in parameters.fallbacks.values() for f in fallbacks if f.startswith('~'))
+    found = readme_parameters(open(os.path.join(ROOT, package, 'README.md'), encoding='utf-8').read(), executable)
+    assert found is not None, '%s/README.md has no section "### %s"' % (package, executable)
+    documented, results = found
+    assert sorted(names - documented) == [], 'read by %s, not in its README table' % executable
+    assert sorted(documented - names) == [], 'in the README table of %s, not read by it' % executable
+    assert sorted(results & names) == [], 'read by %s, yet documented as set by it' % executable
+
+
+def test_the_readme_check_reads_only_the_nodes_own_parameter_tables():
+    text = '\n'.join([
+        '### first.py', 'Prose with `~not_a_row`.', '#### Parameters',
+        '| name | type | default | meaning |', '| --- | --- | --- | --- |',
+        '| `~rate`, `~size` [`size`] | float | 1 | what |', '| `~count` | int | set by the node | a result |',
+        '#### Services', '| `~other` | x | y | z |',
+        'The flight model:', '#### Parameters', '| `~speed` | float | 5 | a second table |',
+        '### second.py', '#### Parameters', '| `~elsewhere` | int | 2 | another node |'])
+    assert readme_parameters(text, 'first.py') == ({'rate', 'size', 'speed'}, {'count'})
+    assert readme_parameters(text, 'second.py') == ({'elsewhere'}, set())
+    assert readme_parameters(text, 'third.py') is None

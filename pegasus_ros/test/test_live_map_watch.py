@@ -100,3 +100,22 @@ def test_bad_arguments_are_refused(survey, tmp_path):
     stdout, _ = proc.communicate(timeout=60)
     assert proc.returncode == 1 and 'no final map: only 1 images accepted' in stdout.decode()
     assert os.path.exists(str(tmp_path / 'few_map' / 'mosaic.tif'))
+
+
+def test_lower_priority_nices_the_calling_thread_only_and_says_why_it_cannot():
+    import threading
+    from pegasus_ros.live_map.cli import lower_priority
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    seen = {}
+
+    def worker():
+        seen['problem'] = lower_priority(3)
+        seen['niceness'] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        seen['bad'] = lower_priority('not a number')
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join(10)
+    assert seen['problem'] is None and seen['niceness'] == base + 3
+    assert os.getpriority(os.PRIO_PROCESS, 0) == base  # the process (its main thread) is unchanged
+    assert 'not a number' in seen['bad']

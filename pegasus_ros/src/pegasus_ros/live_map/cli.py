@@ -99,12 +99,14 @@ class FolderWatcher(object):
 
 
 def lower_priority(niceness):
-    """Make the calling thread (and the threads it starts, e.g. pycolmap's) ``niceness`` nicer (Linux: per
-    thread)."""
+    """Make the calling thread (and the threads it starts, e.g. pycolmap's) ``niceness`` nicer than the process
+    (Linux: per thread); None, or why it could not."""
     try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), os.getpriority(os.PRIO_PROCESS, 0) + niceness)
-    except (AttributeError, OSError):
-        pass
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(),
+                       os.getpriority(os.PRIO_PROCESS, 0) + int(niceness))
+    except (AttributeError, OSError, ValueError) as exc:
+        return str(exc)
+    return None
 
 
 def _worker(live, stop, poll_s):

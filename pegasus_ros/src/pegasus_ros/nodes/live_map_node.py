@@ -28,16 +28,15 @@ at the first image, once the map origin is known, with the viewpoints and the re
     ``~finish_on_mission_end`` (bool, true); ``~finish_wait`` (float, 20 s: at the finish, how long to wait for
     the records of images the mission state counts but the node has not heard of yet).
     ``~frame_id`` (str, ``pegasus_map``); ``~queue_size`` (int, 512 records waiting for the engine; a record
-    that finds it full is refused and counted); ``~refine_nice`` (int, 10: the refine thread's niceness, so the
-    flight's nodes come first);
+    that finds it full is refused and counted);
     ``~refine_idle`` (float, 0.5 s: the refine thread's pause when there is nothing to do);
     ``~display_period`` (float, 0.25 s: how often the map files are looked at, and at once after each image; the
     coverage at most every second);
     ``~display_resolution`` (float, 0.25 m per point), ``~display_max_points`` (int, 250000);
     ``~marker_scale`` (float, 2 m: the coverage spheres); ``~status_period`` (float, 2 s).
     The engine's settings, every field of :class:`pegasus_ros.live_map.config.LiveMapConfig` under its own name
-    (``~mosaic_gsd_m``, ``~mosaic_period_s``, ``~max_images``, ``~refine``, ``~threads`` ...), default the
-    engine's.
+    (``~mosaic_gsd_m``, ``~mosaic_period_s``, ``~max_images``, ``~refine``, ``~threads``, ``~worker_nice``: the
+    refine thread's niceness ...), default the engine's; not ``watch_poll_s``, which only ``--watch`` uses.
 :ROS Subscribers:
     the record topics (std_msgs/String, JSON records of pegasus_image_subscriber: ``success``, ``path``), the
     origin (geometry_msgs/PoseStamped: position.y latitude, .x longitude, .z altitude), the plan
@@ -103,7 +102,6 @@ class LiveMapNodeOptions:
     finish_wait: float = 20.0
     frame_id: str = 'pegasus_map'
     queue_size: int = 512
-    refine_nice: int = 10
     refine_idle: float = 0.5
     display_period: float = 0.25
     display_resolution: float = DisplayConfig.orthophoto_resolution  # the station's map display, one default
@@ -113,7 +111,7 @@ class LiveMapNodeOptions:
 
 
 #: the node's own parameters, and the engine's (:class:`LiveMapConfig`: ``~mosaic_gsd_m``, ``~refine`` ...)
-PARAMETERS = (ParameterSet(LiveMapNodeOptions), ParameterSet(LiveMapConfig))
+PARAMETERS = (ParameterSet(LiveMapNodeOptions), ParameterSet(LiveMapConfig, exclude=('watch_poll_s',)))
 
 
 def summary_of(samples):
@@ -177,7 +175,7 @@ class MapFile(object):
 class LiveMapNode(object):
     """The ROS side of a :class:`LiveMap`: records in, engine threads, rviz out, the finish."""
 
-    def __init__(self, options, engine_factory):
+    def __init__(self, options, engine_factory, niceness):
         import rospy
         from sensor_msgs.msg import PointCloud2
         from std_msgs.msg import String
@@ -186,6 +184,7 @@ class LiveMapNode(object):
         self.rospy, self.String = rospy, String
         self.options = options
         self.make_engine = engine_factory
+        self.niceness = niceness  # the refine thread's, added to the node's: the flight's nodes come first
         self.engine = None
         self.lock = threading.Lock()
         self.state, self.message = 'waiting', 'waiting for images'
@@ -417,10 +416,10 @@ class LiveMapNode(object):
                 self.refuse((outcome.reason or 'skipped').split(':')[0], '%s (%s)' % (path, outcome.reason))
 
     def refine_loop(self):
-        try:
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), int(self.options.refine_nice))
-        except (AttributeError, OSError, ValueError) as exc:
-            self.rospy.logwarn('pegasus_live_map: the refine thread is not niced: %s', exc)
+        from pegasus_ros.live_map.cli import lower_priority
+        problem = lower_priority(self.niceness)
+        if problem:
+            self.rospy.logwarn('pegasus_live_map: the refine thread is not niced: %s', problem)
         while not self.stop.is_set():
             engine = self.engine
             if engine is None or self.finish_started:
@@ -663,7 +662,7 @@ def node_main():
     def engine_factory(origin, viewpoints, region):
         return LiveMap(options.out_dir, options.camera_file, config=config, origin=origin, viewpoints=viewpoints,
                        region=region)
-    node = LiveMapNode(options, engine_factory)
+    node = LiveMapNode(options, engine_factory, config.worker_nice)
     rospy.on_shutdown(node.shutdown)
     rospy.loginfo('pegasus_live_map: camera %s, output %s', options.camera_file, options.out_dir)
     rospy.spin()
