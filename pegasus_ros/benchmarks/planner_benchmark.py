@@ -100,6 +100,10 @@ SCENARIOS = {
     'F11-3x-mesh90': (square(260, 260), dict(FLEET, agents=drones(3), mesh_distance=90), None, (None, None, None)),
     'F12-3x-mesh120': (square(400, 400), dict(FLEET, agents=drones(3), mesh_distance=120), None,
                        (None, None, None)),
+    # issue 16's 3 x 1,000 square at the thesis' simulated mesh range (40 m): there the lower bound is above the
+    # issue's 1.15 x the reachable viewpoints, so no plan can meet that figure
+    'F13-3x1000-mesh40': (square(320, 320), dict(FLEET, agents=drones(3), mesh_distance=40), None,
+                          (None, 5.0, 1.15)),
 }
 ORIGINAL = ('real', 'sim3', 'sim3-55', 'sim3_pA', 'big75-orig', 'big40-orig')
 for _name in ORIGINAL:  # the original planned every drone at one height: reproduce its figures

@@ -62,6 +62,18 @@ def test_three_drones_short_of_relays_plan_with_a_tethered_sweep():
     assert bound['bound'] <= result.stats['total_poses'] <= 2.05 * 77
 
 
+def test_on_the_issues_square_at_mesh_40_no_plan_can_take_1_15_x_the_reachable_viewpoints():
+    # issue 16's 320 x 320 m square (1,024 viewpoints) with 3 drones at the thesis' simulated mesh range: the
+    # bound is above 1.15 x the 79 reachable viewpoints (90.85), so that figure is out of reach there
+    cfg = config(3, 40, 30)
+    bound = bound_of(square(320, 320), cfg)
+    assert bound['trivial'] == 79 and bound['bound'] == 98 > 1.15 * 79
+    result = plan_coverage(square(320, 320), cfg)
+    assert_complete_and_valid(result, cfg)
+    assert result.stats['viewpoints'] == 1024 and result.stats['reachable'] == 79
+    assert result.stats['total_poses'] >= bound['bound']
+
+
 def test_the_crossing_bound_counts_the_flight_between_the_ends_of_the_ring():
     # 100 x 100 m, mesh 40 m at 30 m: the count gives the first relay 3 + 6 + 1 = 10 poses (3 moves to the
     # nearest far cell, the 6 far cells the best hop-1 cell (1, 1) cannot support). Those 6 lie at both ends
