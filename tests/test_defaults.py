@@ -174,22 +174,75 @@ def test_the_check_finds_a_restated_default(tmp_path):
 SET_BY_THE_NODE = re.compile(r'set by the node|set at the end')
 
 
-def readme_parameters(text, executable):
-    """(parameters, results) named ``~name`` in the Parameters tables of ``executable``'s section (``### name``)
-    of a package README; results are the rows the node sets itself (default "set by the node" or "set at the
-    end"). None when the README has no section for it."""
+def readme_parameter_rows(text, executable):
+    """[(names, the row's other cells)] of the rows of the Parameters tables in ``executable``'s section
+    (``### name``) of a package README, names as ``~name`` in the first cell; None when it has no section."""
     section = re.search(r'^### %s\n(.*?)(?=^##? |^### |\Z)' % re.escape(executable), text, re.M | re.S)
     if section is None:
         return None
-    parameters, results = set(), set()
+    rows = []
     for table in re.findall(r'^#### Parameters\n(.*?)(?=^#### |\Z)', section.group(1), re.M | re.S):
         for line in table.splitlines():
-            cells = line.split('|')
-            if not line.startswith('|') or len(cells) < 3:
-                continue
-            names = set(re.findall(r'`~([\w/]+)`', cells[1]))
-            (results if SET_BY_THE_NODE.search('|'.join(cells[2:])) else parameters).update(names)
+            cells = [cell.strip() for cell in line.split('|')]
+            if line.startswith('|') and len(cells) >= 3:
+                rows.append((re.findall(r'`~([\w/]+)`', cells[1]), cells[2:-1]))
+    return rows
+
+
+def readme_parameters(text, executable):
+    """(parameters, results) named in the Parameters tables of ``executable``'s README section; results are
+    the rows the node sets itself (default "set by the node" or "set at the end"). None without a section."""
+    rows = readme_parameter_rows(text, executable)
+    if rows is None:
+        return None
+    parameters, results = set(), set()
+    for names, cells in rows:
+        (results if SET_BY_THE_NODE.search('|'.join(cells)) else parameters).update(names)
     return parameters, results
+
+
+def split_outside_brackets(text):
+    parts, depth, current = [], 0, ''
+    for ch in text:
+        depth += (ch in '[({') - (ch in '])}')
+        if ch == ',' and depth == 0:
+            parts.append(current.strip())
+            current = ''
+        else:
+            current += ch
+    return parts + [current.strip()]
+
+
+def readme_default_mismatches(text, executable, defaults):
+    """([(name, README default, code default)] that disagree, how many were compared): the default cell (the
+    table's third column) of each row, one entry per name when they match in number; numbers (a leading
+    number, units and remarks after it ignored), booleans and code-quoted strings are compared."""
+    mismatches, compared = [], 0
+    for names, cells in readme_parameter_rows(text, executable) or []:
+        if len(cells) < 3 or not names:
+            continue
+        parts = split_outside_brackets(cells[1]) if len(names) > 1 else [cells[1]]
+        if len(parts) != len(names):
+            continue
+        for name, part in zip(names, parts):
+            if name not in defaults:
+                continue
+            code = defaults[name]
+            number = re.match(r'^`?(-?[\d_]+(?:\.\d+)?)`?(?=\s|$)', part)
+            word = re.match(r'^`?(true|false)`?(?=\s|$)', part)
+            quoted = re.match(r'^`([^`]*)`$', part)
+            if isinstance(code, bool) and word:
+                same = (word.group(1) == 'true') == code
+            elif isinstance(code, (int, float)) and not isinstance(code, bool) and number:
+                same = math.isclose(float(number.group(1).replace('_', '')), float(code))
+            elif isinstance(code, str) and code and quoted:
+                same = quoted.group(1) == code
+            else:
+                continue
+            compared += 1
+            if not same:
+                mismatches.append((name, part, code))
+    return mismatches, compared
 
 
 @pytest.mark.parametrize('package, executable', sorted(node_modules()), ids=lambda value: value)
@@ -217,3 +270,25 @@ def test_the_readme_check_reads_only_the_nodes_own_parameter_tables():
     assert readme_parameters(text, 'first.py') == ({'rate', 'size', 'speed'}, {'count'})
     assert readme_parameters(text, 'second.py') == ({'elsewhere'}, set())
     assert readme_parameters(text, 'third.py') is None
+
+
+def test_the_readme_defaults_are_the_nodes_defaults():
+    mismatches, compared = [], 0
+    for package, executable in sorted(node_modules()):
+        text = open(os.path.join(ROOT, package, 'README.md'), encoding='utf-8').read()
+        found, count = readme_default_mismatches(text, executable, node_defaults(package, executable))
+        mismatches += [(executable,) + m for m in found]
+        compared += count
+    assert mismatches == []
+    assert compared >= 300  # most of the defaults are compared (the rest: lists, prose, "unset")
+
+
+def test_the_default_check_finds_a_wrong_default():
+    text = '\n'.join([
+        '### node.py', '#### Parameters', '| name | type | default | meaning |', '| --- | --- | --- | --- |',
+        '| `~rate`, `~size` | float, int | 2.5 Hz, [1, 2] | two |', '| `~enabled` | bool | true | on |',
+        '| `~frame` | str | `map` | frame |', '| `~count` | int | 3 (the original: 4) | count |',
+        '| `~note` | str | unset | not compared |'])
+    defaults = {'rate': 2.5, 'size': [1, 2], 'enabled': False, 'frame': 'map', 'count': 4, 'note': None}
+    assert readme_default_mismatches(text, 'node.py', defaults) == (
+        [('enabled', 'true', False), ('count', '3 (the original: 4)', 4)], 4)
