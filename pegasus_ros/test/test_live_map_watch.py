@@ -6,11 +6,13 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 from live_map_helpers import SIM_CAMERA
 
+from pegasus_ros.live_map.cli import lower_priority
 from pegasus_testing.survey_sim import simulate_survey
 from pegasus_testing.wait import wait_until
 from pegasus_uav_ros.atomic_file import atomic_write
@@ -103,8 +105,6 @@ def test_bad_arguments_are_refused(survey, tmp_path):
 
 
 def test_lower_priority_nices_the_calling_thread_only_and_says_why_it_cannot():
-    import threading
-    from pegasus_ros.live_map.cli import lower_priority
     base = os.getpriority(os.PRIO_PROCESS, 0)
     seen = {}
 
