@@ -1,6 +1,7 @@
 """One source of truth per default: every node reads its parameters through ParameterSets of config dataclasses
-(``PARAMETERS`` of its module), the planner and the controller agree on the parameters they share, and the launch
-files pass only what differs from a node's default on purpose (no roscore; the node modules are imported)."""
+(``PARAMETERS`` of its module), the planner and the controller agree on the parameters they share, the launch
+files pass only what differs from a node's default on purpose, and each package README's Parameters tables name
+every parameter of each node with the node's default (no roscore; the node modules are imported)."""
 import glob
 import importlib
 import math
