@@ -10,7 +10,7 @@
   <arg name="control_station_position" default="" doc="[x, y] of the GCS in pegasus_map"/>
   <arg name="mesh_constraint" default="" doc="connected | pairwise | original"/>
   <arg name="station_distance" default="" doc="3d | ground"/>
-  <arg name="algorithm" default="" doc="lockstep | thesis"/>
+  <arg name="algorithm" default="" doc="auto | fleet | lockstep | thesis"/>
   <arg name="depth_exit" default=""/>
   <arg name="c_power" default=""/>
   <arg name="retry_threshold" default=""/>
