@@ -190,7 +190,8 @@ def test_backward_feasible_sets_follow_their_recursion():
                                               sweeps.regions(level, c1, c2), level)
     kC, kB = kC + 4, kB + 4
     S = sweeps.backward(route, kC, kB, level)
-    B, C, moveB, moveC, LBC = sweeps._tables(level)[:5]
+    tables = sweeps._tables(level)
+    B, C, moveB, moveC, LBC = tables.B, tables.C, tables.moveB, tables.moveC, tables.LBC
     link = problem.link
     rng = np.random.default_rng(3)
     held = 0

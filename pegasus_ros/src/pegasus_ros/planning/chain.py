@@ -35,6 +35,7 @@ The plan is kept only if the fleet planner's plan checker finds it valid. Work: 
 pass (T the route's indices, |B| the cells of hop <= 2, |C| those of hop 1); the feasible sets, 3 T |B| |C|
 booleans, are refused beyond MAX_TABLE_BYTES (the variant is then skipped); the rest is O(T V).
 """
+import collections
 import math
 
 import numpy as np
@@ -69,6 +70,9 @@ BEYOND_REACH = 20.0
 # for good by which it must; search: the forward pass, 'beam' (the greedy where it finds nothing) or 'greedy').
 # The greedy alone planned no better than the beam in any of 14 regions (2026-12-25), so it is only the fallback.
 CHAIN_VARIANTS = (('late', 2.0, 10, 'beam'), ('lean', 2.0, 4, 'beam'))
+# per hop-level table: B's and C's cells, their move tables as positions in those sets, the B-C links and C's moves
+# as a matrix (in this order, the arguments of RelayReach after the link table)
+RelayTables = collections.namedtuple('RelayTables', 'B C moveB moveC LBC nearC')
 
 
 class ChainPlanner(object):
@@ -203,8 +207,7 @@ class ChainPlanner(object):
 
     # -- the relays -------------------------------------------------------------------------------------
     def _tables(self, level):
-        """(B's cells, C's cells, their move tables as positions, B-C links, C's move matrix), computed once per
-        hop-level table."""
+        """The :data:`RelayTables` of a hop-level table, computed once per table."""
         key = level.tobytes()
         if key not in self.tables:
             self.tables[key] = self._build_tables(level)
@@ -230,7 +233,7 @@ class ChainPlanner(object):
         cols = moveC.reshape(-1)
         keep = cols < nc
         nearC[rows[keep], cols[keep]] = 1.0
-        return B, C, moveB, moveC, LBC, nearC
+        return RelayTables(B, C, moveB, moveC, LBC, nearC)
 
     def repair(self, route, b0, c0, level):
         """The route with waits of the front inserted where no relay positions reachable from (b0, c0) support
@@ -343,13 +346,14 @@ class ChainPlanner(object):
 
     def _fits(self, indices, level):
         """Whether the feasible sets of a route of ``indices`` indices stay within MAX_TABLE_BYTES."""
-        B, C = self._tables(level)[:2]
-        return 3 * indices * (len(B) + 1) * (len(C) + 1) <= MAX_TABLE_BYTES
+        tables = self._tables(level)
+        return 3 * indices * (len(tables.B) + 1) * (len(tables.C) + 1) <= MAX_TABLE_BYTES
 
     def forward(self, S, route, b0, c0, level, todo, park_ratio, search='greedy'):
         """B's and C's cells index by index along ``route`` from (b0, c0) inside the feasible sets ``S``, by the
         ``search`` 'greedy' or 'beam', or None when the start is not in them."""
-        B, C, moveB, moveC, LBC = self._tables(level)[:5]
+        tables = self._tables(level)
+        B, C, moveB, moveC, LBC = tables.B, tables.C, tables.moveB, tables.moveC, tables.LBC
         nb = len(B)
         LA = np.zeros((len(route), nb + 1), dtype=bool)
         LA[:, :nb] = self.fp.link[np.ix_(np.asarray(route, dtype=np.int64), B)]
